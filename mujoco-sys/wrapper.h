@@ -1,0 +1,3 @@
+#include <mujoco/mujoco.h>
+#include <GL/osmesa.h>
+#include <GL/gl.h>

@@ -1,0 +1,74 @@
+//! Environments: the Gymnasium-style `Env` trait, TurtleSim, blimp
+//! navigation, tasks (waypoints, coil) and the residual mixer.
+//!
+//! Data flows one way: `physics` <- `env` <- (`control`, `rl`) <- `eval`/CLI.
+//! Base controllers therefore implement the [`BaseController`] trait declared
+//! here, and environments call them through it without knowing their kind.
+
+/// A base controller (H-infinity, PID, or none) seen by an environment.
+///
+/// `errors` is the environment's raw error vector (layouts below); the
+/// returned commands are in the environment's normalised action space,
+/// every entry in [-1, 1].
+pub trait BaseController: Send {
+    fn name(&self) -> &str;
+    /// Clears integrator and filter state; called at every new waypoint/goal.
+    fn reset(&mut self);
+    fn command(&mut self, errors: &[f64]) -> Vec<f64>;
+}
+
+/// Layout of the turtle's raw error vector handed to a [`BaseController`].
+pub mod turtle_errors {
+    /// Distance to the goal, metres (>= 0).
+    pub const DISTANCE_M: usize = 0;
+    /// Goal bearing minus turtle heading, wrapped to [-pi, pi], radians.
+    pub const HEADING_ERROR_RAD: usize = 1;
+    pub const LEN: usize = 2;
+}
+
+/// The turtle's normalised actions map affinely to physical commands:
+/// v = (a_v + 1) * V_HALF_RANGE_MPS in [0, 10] m/s, omega = a_omega * OMEGA_MAX_RAD_S.
+/// Affine maps preserve the mixer's convex combination, so mixing in
+/// normalised or physical units is the same.
+pub mod turtle_actions {
+    pub const V_MAX_MPS: f64 = 10.0;
+    pub const OMEGA_MAX_RAD_S: f64 = 20.0;
+    pub fn v_to_normalised(v_mps: f64) -> f64 {
+        v_mps / (V_MAX_MPS / 2.0) - 1.0
+    }
+    pub fn normalised_to_v(a: f64) -> f64 {
+        (a + 1.0) * (V_MAX_MPS / 2.0)
+    }
+    pub fn omega_to_normalised(omega_rad_s: f64) -> f64 {
+        omega_rad_s / OMEGA_MAX_RAD_S
+    }
+    pub fn normalised_to_omega(a: f64) -> f64 {
+        a * OMEGA_MAX_RAD_S
+    }
+}
+
+/// Layout of the blimp's raw error vector handed to a [`BaseController`].
+pub mod blimp_errors {
+    /// Horizontal distance to the waypoint, metres (>= 0).
+    pub const PLANAR_DISTANCE_M: usize = 0;
+    /// Waypoint altitude minus blimp altitude, metres (> 0: target above).
+    pub const ALTITUDE_ERROR_M: usize = 1;
+    /// Bearing to the waypoint minus blimp yaw, wrapped to [-pi, pi], radians.
+    pub const YAW_ERROR_RAD: usize = 2;
+    /// Body yaw rate from the gyro, rad/s (for the PID derivative term).
+    pub const YAW_RATE_RAD_S: usize = 3;
+    pub const LEN: usize = 4;
+}
+
+/// Indices of the blimp's four command channels, each in [-1, 1].
+pub mod blimp_channels {
+    /// Rudder zeta: top/bottom flaps and tail rotor.
+    pub const RUDDER: usize = 0;
+    /// Elevator eta: left/right flaps.
+    pub const ELEVATOR: usize = 1;
+    /// Thrust-vector servo epsilon (stick tilt; > 0 tilts backward).
+    pub const SERVO: usize = 2;
+    /// Main thrust delta (reversible).
+    pub const THRUST: usize = 3;
+    pub const LEN: usize = 4;
+}
