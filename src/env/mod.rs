@@ -4,6 +4,42 @@
 //! Data flows one way: `physics` <- `env` <- (`control`, `rl`) <- `eval`/CLI.
 //! Base controllers therefore implement the [`BaseController`] trait declared
 //! here, and environments call them through it without knowing their kind.
+//!
+//! Modules:
+//! - [`api`]: the [`Env`] trait, spaces, [`StepResult`], [`StepInfo`], events.
+//! - [`mixer`]: a_mixed = clip((1 - q) a + q u) and [`QDistribution`].
+//! - [`residual`]: [`MixedEnv`], a task + base controller + mixer as one env.
+//! - [`vector`]: [`VecEnv`], N environments on threads with auto-reset.
+//! - [`turtle`]: TurtleSim.
+//! - [`blimp_task`]: the blimp observation, reward and energy (pure functions).
+//! - [`waypoints`]: training lists, the coil, triggering, coil-run rules.
+//! - [`metrics`]: T, L, E and b_score.
+//! - [`blimp`]: [`BlimpNavEnv`] over a [`BlimpDynamics`].
+
+pub mod api;
+pub mod blimp;
+pub mod blimp_task;
+pub mod metrics;
+pub mod mixer;
+pub mod residual;
+pub mod turtle;
+pub mod vector;
+pub mod waypoints;
+
+pub use api::{
+    BoxSpace, Conditions, Env, EnvError, Event, FailureReason, Observation, Pose, RewardTerm,
+    StepInfo, StepResult,
+};
+pub use blimp::{
+    blimp_nav_env, BlimpDynamics, BlimpNav, BlimpNavConfig, BlimpNavEnv, BuoyancySetting,
+    DynamicsError, DynamicsState, Trajectory, WindSetting, WindSpec,
+};
+pub use metrics::{b_scores, BScoreRow, BScoreWeights, RunMetrics, Trial};
+pub use mixer::{mix, QDistribution, QMode, QSpecError};
+pub use residual::{MixedEnv, MixedStep, ResidualTask, TaskOutcome};
+pub use turtle::{turtle_env, TurtleConfig, TurtleEnv, TurtleSim, TurtleTestSummary};
+pub use vector::{VecEnv, VecStep};
+pub use waypoints::{CoilReport, CoilRunConfig, WaypointTracker};
 
 /// A base controller (H-infinity, PID, or none) seen by an environment.
 ///

@@ -1,0 +1,529 @@
+//! Blimp navigation: the paper's blimp control task on top of a
+//! [`BlimpDynamics`] (the MuJoCo blimp of `crate::physics`, or a stand-in).
+//!
+//! One control step (10 Hz): the mixed command gets N(0, 0.05) action noise
+//! and is clipped to [-1, 1], the dynamics advance 0.1 s, the active waypoint
+//! is checked (5 m in training, 10 m in the coil test), the reward is
+//! computed from the noise-free state relative to the waypoint that was
+//! active during the step, and the next observation (with N(0, 0.02) noise
+//! on the scaled task states) refers to the then-active waypoint.
+//!
+//! Training episodes (random waypoint lists, flown cyclically) last 2400
+//! steps; a hit gives the success reward, advances the waypoint and resets
+//! the base controller but does not end the episode (so the 4-7 waypoints of
+//! a list are actually flown). The coil test ends on success (19 hits) or on
+//! failure (1200 s of simulated time, divergence, ground).
+
+use super::api::{
+    BoxSpace, Conditions, EnvError, Event, FailureReason, Pose, RewardTerm, StepInfo,
+};
+use super::blimp_task::{
+    add_observation_noise, blimp_reward_terms, delta_penalty, relative, scaled_task_state, to4, BlimpRewardWeights,
+    Relative, ACTION_NOISE_STD, OBS_NOISE_STD,
+};
+use super::mixer::{QDistribution, QMode};
+use super::residual::{MixedEnv, MixedStep, ResidualTask, TaskOutcome};
+use super::waypoints::{
+    coil_waypoints, training_waypoints, CoilReport, CoilRun, CoilRunConfig, RunStatus,
+    TrainingWaypointConfig, WaypointTracker, START_POSITION_M,
+};
+use super::{blimp_channels, blimp_errors, BaseController};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+
+/// The state a navigation task needs from the vehicle.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct DynamicsState {
+    pub time_s: f64,
+    pub position_m: [f64; 3],
+    pub quat_wxyz: [f64; 4],
+    pub roll_rad: f64,
+    pub pitch_rad: f64,
+    pub yaw_rad: f64,
+    pub velocity_world_mps: [f64; 3],
+    pub angular_velocity_body_rad_s: [f64; 3],
+}
+
+/// A wind setting handed to the dynamics.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct WindSpec {
+    pub mean_mps: [f64; 3],
+    pub turbulence: bool,
+    pub seed: u64,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DynamicsError {
+    /// The simulation diverged; the episode fails.
+    #[error("{0}")]
+    Diverged(String),
+    /// Bad input or setup; an error for the caller.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// What [`BlimpNav`] needs from a blimp simulation.
+///
+/// `crate::physics::Blimp` implements it with a thin adapter (its `reset`,
+/// `set_buoyancy_level`, `set_wind`, `step_control`, `state`).
+pub trait BlimpDynamics: Send {
+    fn reset(&mut self, position_m: [f64; 3], yaw_rad: f64, seed: u64) -> Result<(), DynamicsError>;
+    fn set_buoyancy_level(&mut self, b: f64) -> Result<(), DynamicsError>;
+    fn set_wind(&mut self, wind: WindSpec) -> Result<(), DynamicsError>;
+    /// Holds `commands` (each in [-1, 1]) for `dt_s` of simulated time.
+    fn step_control(&mut self, commands: [f64; 4], dt_s: f64) -> Result<(), DynamicsError>;
+    fn state(&self) -> DynamicsState;
+}
+
+impl<D: BlimpDynamics + ?Sized> BlimpDynamics for Box<D> {
+    fn reset(&mut self, p: [f64; 3], y: f64, s: u64) -> Result<(), DynamicsError> {
+        (**self).reset(p, y, s)
+    }
+    fn set_buoyancy_level(&mut self, b: f64) -> Result<(), DynamicsError> {
+        (**self).set_buoyancy_level(b)
+    }
+    fn set_wind(&mut self, w: WindSpec) -> Result<(), DynamicsError> {
+        (**self).set_wind(w)
+    }
+    fn step_control(&mut self, c: [f64; 4], dt: f64) -> Result<(), DynamicsError> {
+        (**self).step_control(c, dt)
+    }
+    fn state(&self) -> DynamicsState {
+        (**self).state()
+    }
+}
+
+/// Which waypoints an episode flies.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Trajectory {
+    /// A fresh random list per episode, flown cyclically.
+    Random(TrainingWaypointConfig),
+    /// The coil test with its run rules.
+    Coil(CoilRunConfig),
+}
+
+/// Wind per episode.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum WindSetting {
+    Calm,
+    Fixed { mean_mps: [f64; 3], turbulence: bool },
+    /// Mean wind drawn per episode: x, y uniform in +-max_horizontal_mps, z
+    /// uniform in +-max_vertical_mps (the original code used 1.0 and 0.1).
+    Random { max_horizontal_mps: f64, max_vertical_mps: f64, turbulence: bool },
+}
+
+/// Buoyancy level per episode.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum BuoyancySetting {
+    Fixed { level: f64 },
+    /// Uniform per episode (the original code used [0.9, 1.1]).
+    Random { low: f64, high: f64 },
+}
+
+/// Horizontal wind of `speed_mps` blowing toward `direction_deg`, measured
+/// counter-clockwise from +x (0 deg: toward +x, the original test's wind).
+pub fn wind_from_speed_direction(speed_mps: f64, direction_deg: f64) -> [f64; 3] {
+    let a = direction_deg.to_radians();
+    [speed_mps * a.cos(), speed_mps * a.sin(), 0.0]
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BlimpNavConfig {
+    pub trajectory: Trajectory,
+    /// Control period (10 Hz), s.
+    pub control_dt_s: f64,
+    /// Waypoint trigger radius (3-D), m.
+    pub trigger_radius_m: f64,
+    /// Truncate after this many control steps (training 2400).
+    pub episode_steps: Option<u64>,
+    pub start_position_m: [f64; 3],
+    pub start_yaw_rad: f64,
+    pub obs_noise_std: f64,
+    pub action_noise_std: f64,
+    pub wind: WindSetting,
+    pub buoyancy: BuoyancySetting,
+    pub reward: BlimpRewardWeights,
+    /// Below this altitude the episode fails (the ground), m.
+    pub min_altitude_m: Option<f64>,
+}
+
+impl BlimpNavConfig {
+    /// Training: random waypoints, 5 m triggering, 2400 steps, noise on,
+    /// nominal wind and buoyancy (the paper recommends training without
+    /// disturbance; set `wind`/`buoyancy` to the `Random` variants to
+    /// randomise them per episode).
+    pub fn training() -> Self {
+        Self {
+            trajectory: Trajectory::Random(TrainingWaypointConfig::default()),
+            control_dt_s: 0.1,
+            trigger_radius_m: 5.0,
+            episode_steps: Some(2400),
+            start_position_m: START_POSITION_M,
+            start_yaw_rad: 0.0,
+            obs_noise_std: OBS_NOISE_STD,
+            action_noise_std: ACTION_NOISE_STD,
+            wind: WindSetting::Calm,
+            buoyancy: BuoyancySetting::Fixed { level: 1.0 },
+            reward: BlimpRewardWeights::default(),
+            min_altitude_m: Some(0.0),
+        }
+    }
+
+    /// The coil test: 10 m triggering, 19 hits within 1200 s.
+    pub fn coil_test() -> Self {
+        Self {
+            trajectory: Trajectory::Coil(CoilRunConfig::default()),
+            trigger_radius_m: 10.0,
+            episode_steps: None,
+            ..Self::training()
+        }
+    }
+
+    pub fn validate(&self) -> Result<(), EnvError> {
+        let bad = |m: String| Err(EnvError::Config(format!("blimp navigation: {m}")));
+        match &self.trajectory {
+            Trajectory::Random(c) => c.validate()?,
+            Trajectory::Coil(c) => c.validate()?,
+        }
+        if !(self.control_dt_s.is_finite() && self.control_dt_s > 0.0) {
+            return bad(format!("control_dt_s must be positive, got {}", self.control_dt_s));
+        }
+        if !(self.trigger_radius_m.is_finite() && self.trigger_radius_m > 0.0) {
+            return bad(format!("trigger_radius_m must be positive, got {}", self.trigger_radius_m));
+        }
+        if self.episode_steps == Some(0) {
+            return bad("episode_steps must be at least 1".into());
+        }
+        if !self.start_position_m.iter().all(|v| v.is_finite()) || !self.start_yaw_rad.is_finite() {
+            return bad("start pose must be finite".into());
+        }
+        for (v, n) in [(self.obs_noise_std, "obs_noise_std"), (self.action_noise_std, "action_noise_std")] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(format!("{n} must be >= 0, got {v}"));
+            }
+        }
+        match self.wind {
+            WindSetting::Calm => {}
+            WindSetting::Fixed { mean_mps, .. } => {
+                if !mean_mps.iter().all(|v| v.is_finite()) {
+                    return bad("wind must be finite".into());
+                }
+            }
+            WindSetting::Random { max_horizontal_mps: h, max_vertical_mps: v, .. } => {
+                if !(h.is_finite() && v.is_finite() && h >= 0.0 && v >= 0.0) {
+                    return bad(format!("random wind bounds must be >= 0, got {h}, {v}"));
+                }
+            }
+        }
+        match self.buoyancy {
+            BuoyancySetting::Fixed { level } => {
+                if !(level.is_finite() && level > 0.0) {
+                    return bad(format!("buoyancy level must be positive, got {level}"));
+                }
+            }
+            BuoyancySetting::Random { low, high } => {
+                if !(low.is_finite() && high.is_finite() && low > 0.0 && low <= high) {
+                    return bad(format!("buoyancy range [{low}, {high}] is invalid"));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+// Random streams inside one episode seed.
+const STREAM_SETUP: u64 = 0;
+const STREAM_NOISE: u64 = 1;
+
+/// The blimp navigation task (use through [`BlimpNavEnv`]).
+pub struct BlimpNav<D: BlimpDynamics> {
+    cfg: BlimpNavConfig,
+    dyn_: D,
+    noise_rng: ChaCha8Rng,
+    tracker: WaypointTracker,
+    coil: Option<CoilRun>,
+    conditions: Conditions,
+    step: u64,
+    state: DynamicsState,
+    last: LastStep,
+}
+
+#[derive(Debug, Clone, Default)]
+struct LastStep {
+    goal_m: [f64; 3],
+    goal_index: usize,
+    distance_m: f64,
+    applied: [f64; 4],
+    noise: [f64; 4],
+}
+
+/// The residual blimp environment: observation (s_z, s_l, s_theta, u_zeta,
+/// u_eta, u_eps, u_delta, q), action (a_zeta, a_eta, a_eps, a_delta).
+pub type BlimpNavEnv<D> = MixedEnv<BlimpNav<D>>;
+
+/// Builds the residual blimp environment.
+pub fn blimp_nav_env<D: BlimpDynamics>(
+    cfg: BlimpNavConfig,
+    dynamics: D,
+    base: Box<dyn BaseController>,
+    q: QDistribution,
+    q_mode: QMode,
+) -> Result<BlimpNavEnv<D>, EnvError> {
+    Ok(MixedEnv::new(BlimpNav::new(cfg, dynamics)?, base, q, q_mode))
+}
+
+fn dyn_err(e: DynamicsError) -> EnvError {
+    EnvError::Simulation(e.to_string())
+}
+
+impl<D: BlimpDynamics> BlimpNav<D> {
+    pub fn new(cfg: BlimpNavConfig, dynamics: D) -> Result<Self, EnvError> {
+        cfg.validate()?;
+        let tracker = WaypointTracker::new(coil_waypoints(), cfg.trigger_radius_m)?;
+        let state = dynamics.state();
+        Ok(Self {
+            cfg,
+            dyn_: dynamics,
+            noise_rng: ChaCha8Rng::seed_from_u64(0),
+            tracker,
+            coil: None,
+            conditions: Conditions::default(),
+            step: 0,
+            state,
+            last: LastStep::default(),
+        })
+    }
+
+    pub fn config(&self) -> &BlimpNavConfig {
+        &self.cfg
+    }
+    pub fn dynamics(&self) -> &D {
+        &self.dyn_
+    }
+    pub fn dynamics_mut(&mut self) -> &mut D {
+        &mut self.dyn_
+    }
+    pub fn state(&self) -> &DynamicsState {
+        &self.state
+    }
+    pub fn waypoints(&self) -> &[[f64; 3]] {
+        self.tracker.waypoints()
+    }
+    pub fn active_waypoint(&self) -> [f64; 3] {
+        self.tracker.active()
+    }
+    pub fn hits(&self) -> usize {
+        self.tracker.hits()
+    }
+    pub fn conditions(&self) -> Conditions {
+        self.conditions
+    }
+    /// The coil run's outcome and metrics (coil trajectory only).
+    pub fn coil_report(&self) -> Option<CoilReport> {
+        self.coil.as_ref().map(CoilRun::report)
+    }
+
+    fn relative(&self) -> Relative {
+        relative(self.state.position_m, self.state.yaw_rad, self.tracker.active())
+    }
+}
+
+impl<D: BlimpDynamics> ResidualTask for BlimpNav<D> {
+    fn name(&self) -> &'static str {
+        "blimp"
+    }
+
+    fn command_dim(&self) -> usize {
+        blimp_channels::LEN
+    }
+
+    fn task_observation_space(&self) -> BoxSpace {
+        BoxSpace::uniform(3, -1.0, 1.0)
+    }
+
+    fn reset(&mut self, seed: u64) -> Result<(), EnvError> {
+        let mut setup = ChaCha8Rng::seed_from_u64(seed);
+        setup.set_stream(STREAM_SETUP);
+        self.noise_rng = ChaCha8Rng::seed_from_u64(seed);
+        self.noise_rng.set_stream(STREAM_NOISE);
+
+        let (waypoints, coil) = match &self.cfg.trajectory {
+            Trajectory::Random(c) => (training_waypoints(&mut setup, c)?, None),
+            Trajectory::Coil(c) => (coil_waypoints(), Some(CoilRun::new(*c)?)),
+        };
+        self.tracker = WaypointTracker::new(waypoints, self.cfg.trigger_radius_m)?;
+        self.coil = coil;
+
+        let (wind_mean, turbulence) = match self.cfg.wind {
+            WindSetting::Calm => ([0.0; 3], false),
+            WindSetting::Fixed { mean_mps, turbulence } => (mean_mps, turbulence),
+            WindSetting::Random { max_horizontal_mps: h, max_vertical_mps: v, turbulence } => (
+                [
+                    setup.random_range(-h..=h),
+                    setup.random_range(-h..=h),
+                    setup.random_range(-v..=v),
+                ],
+                turbulence,
+            ),
+        };
+        let buoyancy = match self.cfg.buoyancy {
+            BuoyancySetting::Fixed { level } => level,
+            BuoyancySetting::Random { low, high } => setup.random_range(low..=high),
+        };
+        let physics_seed: u64 = setup.random();
+        let wind_seed: u64 = setup.random();
+
+        self.dyn_
+            .reset(self.cfg.start_position_m, self.cfg.start_yaw_rad, physics_seed)
+            .map_err(dyn_err)?;
+        self.dyn_.set_buoyancy_level(buoyancy).map_err(dyn_err)?;
+        self.dyn_
+            .set_wind(WindSpec { mean_mps: wind_mean, turbulence, seed: wind_seed })
+            .map_err(dyn_err)?;
+        self.conditions = Conditions { wind_mean_mps: wind_mean, turbulence, buoyancy };
+        self.state = self.dyn_.state();
+        self.step = 0;
+        let rel = self.relative();
+        self.last = LastStep {
+            goal_m: self.tracker.active(),
+            goal_index: 0,
+            distance_m: rel.distance_m,
+            ..LastStep::default()
+        };
+        Ok(())
+    }
+
+    fn errors(&self) -> Vec<f64> {
+        let rel = self.relative();
+        let mut e = vec![0.0; blimp_errors::LEN];
+        e[blimp_errors::PLANAR_DISTANCE_M] = rel.planar_distance_m;
+        e[blimp_errors::ALTITUDE_ERROR_M] = rel.altitude_error_m;
+        e[blimp_errors::YAW_ERROR_RAD] = rel.yaw_error_rad;
+        e[blimp_errors::YAW_RATE_RAD_S] = self.state.angular_velocity_body_rad_s[2];
+        e
+    }
+
+    fn observe(&mut self) -> Vec<f64> {
+        let s = scaled_task_state(&self.relative());
+        add_observation_noise(s, self.cfg.obs_noise_std, &mut self.noise_rng).to_vec()
+    }
+
+    fn advance(&mut self, s: &MixedStep<'_>) -> Result<TaskOutcome, EnvError> {
+        let mut noise = [0.0; 4];
+        if self.cfg.action_noise_std > 0.0 {
+            let n = Normal::new(0.0, self.cfg.action_noise_std).expect("validated std");
+            for v in &mut noise {
+                *v = n.sample(&mut self.noise_rng);
+            }
+        }
+        let mut applied = [0.0; 4];
+        for i in 0..4 {
+            applied[i] = (s.mixed[i] + noise[i]).clamp(-1.0, 1.0);
+        }
+        let goal_m = self.tracker.active();
+        let goal_index = self.tracker.active_index();
+        self.step += 1;
+
+        let mut out = TaskOutcome::default();
+        let stepped = self.dyn_.step_control(applied, self.cfg.control_dt_s);
+        self.state = self.dyn_.state();
+        let diverged = match stepped {
+            Ok(()) => None,
+            Err(DynamicsError::Diverged(m)) => Some(m),
+            Err(e @ DynamicsError::Invalid(_)) => return Err(dyn_err(e)),
+        };
+        let finite = self.state.position_m.iter().all(|v| v.is_finite()) && self.state.yaw_rad.is_finite();
+        let diverged = diverged.or_else(|| (!finite).then(|| "non-finite vehicle state".to_string()));
+
+        let rel = relative(self.state.position_m, self.state.yaw_rad, goal_m);
+        self.last = LastStep { goal_m, goal_index, distance_m: rel.distance_m, applied, noise };
+
+        if let Some(message) = diverged {
+            let reason = FailureReason::Diverged { message };
+            if let Some(c) = &mut self.coil {
+                c.fail(self.state.time_s, reason.clone());
+            }
+            out.events.push(Event::Failure { reason });
+            out.terminated = true;
+            // A diverged state has no meaningful geometry: charge the worst
+            // tracking reward so divergence is never attractive.
+            let w = &self.cfg.reward;
+            out.reward_terms = vec![
+                RewardTerm::new("success", w.success, 0.0),
+                RewardTerm::new("track", w.track, -(w.track_z + w.track_l + w.track_yaw)),
+                RewardTerm::new(
+                    "penalty",
+                    w.penalty,
+                    delta_penalty(&to4(s.action), &to4(s.base_command)).total,
+                ),
+            ];
+            return Ok(out);
+        }
+
+        let hit = self.tracker.update(self.state.position_m);
+        out.reward_terms =
+            blimp_reward_terms(&rel, hit.is_some(), &to4(s.action), &to4(s.base_command), &self.cfg.reward);
+        if let Some(h) = hit {
+            out.events.push(Event::WaypointHit { waypoint_index: h.waypoint_index, hits: h.hits });
+            out.goal_changed = true;
+        }
+
+        if let Some(c) = &mut self.coil {
+            match c.record(self.state.time_s, rel.distance_m, s.mixed, hit.is_some()) {
+                RunStatus::Running => {}
+                RunStatus::Succeeded => {
+                    out.events.push(Event::Success);
+                    out.terminated = true;
+                }
+                RunStatus::Failed { reason } => {
+                    let timeout = matches!(reason, FailureReason::TimeLimit { .. });
+                    out.events.push(Event::Failure { reason: reason.clone() });
+                    // A time limit is a truncation in Gymnasium's sense.
+                    out.truncated = timeout;
+                    out.terminated = !timeout;
+                }
+            }
+        }
+        if !out.terminated && !out.truncated {
+            if let Some(z_min) = self.cfg.min_altitude_m {
+                let z = self.state.position_m[2];
+                if z < z_min {
+                    let reason = FailureReason::Ground { altitude_m: z };
+                    if let Some(c) = &mut self.coil {
+                        c.fail(self.state.time_s, reason.clone());
+                    }
+                    out.events.push(Event::Failure { reason });
+                    out.terminated = true;
+                }
+            }
+        }
+        if !out.terminated && !out.truncated && self.cfg.episode_steps.is_some_and(|n| self.step >= n) {
+            out.truncated = true;
+        }
+        Ok(out)
+    }
+
+    fn describe(&self, info: &mut StepInfo) {
+        let st = &self.state;
+        info.time_s = st.time_s;
+        info.pose = Pose {
+            position_m: st.position_m,
+            quat_wxyz: st.quat_wxyz,
+            roll_rad: st.roll_rad,
+            pitch_rad: st.pitch_rad,
+            yaw_rad: st.yaw_rad,
+        };
+        info.velocity_world_mps = st.velocity_world_mps;
+        info.goal_position_m = self.last.goal_m;
+        info.goal_index = self.last.goal_index;
+        info.distance_m = self.last.distance_m;
+        info.applied_command = self.last.applied.to_vec();
+        info.disturbance = self.last.noise.to_vec();
+        info.conditions = Some(self.conditions);
+    }
+}
