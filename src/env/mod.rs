@@ -6,15 +6,15 @@
 //! here, and environments call them through it without knowing their kind.
 //!
 //! Modules:
-//! - [`api`]: the [`Env`] trait, spaces, [`StepResult`], [`StepInfo`], events.
-//! - [`mixer`]: a_mixed = clip((1 - q) a + q u) and [`QDistribution`].
-//! - [`residual`]: [`MixedEnv`], a task + base controller + mixer as one env.
-//! - [`vector`]: [`VecEnv`], N environments on threads with auto-reset.
-//! - [`turtle`]: TurtleSim.
-//! - [`blimp_task`]: the blimp observation, reward and energy (pure functions).
-//! - [`waypoints`]: training lists, the coil, triggering, coil-run rules.
-//! - [`metrics`]: T, L, E and b_score.
-//! - [`blimp`]: [`BlimpNavEnv`] over a [`BlimpDynamics`].
+//! - [`api`] - the [`Env`] trait, spaces, [`StepResult`], [`StepInfo`], events.
+//! - [`mixer`] - a_mixed = clip((1 - q) a + q u) and [`QDistribution`].
+//! - [`residual`] - [`MixedEnv`], a task + base controller + mixer as one env.
+//! - [`vector`] - [`VecEnv`], N environments on threads with auto-reset.
+//! - [`turtle`] - TurtleSim.
+//! - [`blimp_task`] - the blimp observation, reward and energy (pure functions).
+//! - [`waypoints`] - training lists, the coil, triggering, coil-run rules.
+//! - [`metrics`] - T, L, E and b_score.
+//! - [`blimp`] - [`BlimpNavEnv`] over a [`BlimpDynamics`].
 
 pub mod api;
 pub mod blimp;
