@@ -431,13 +431,20 @@ impl<D: BlimpDynamics> ResidualTask for BlimpNav<D> {
 
         let mut out = TaskOutcome::default();
         let stepped = self.dyn_.step_control(applied, self.cfg.control_dt_s);
-        self.state = self.dyn_.state();
         let diverged = match stepped {
             Ok(()) => None,
             Err(DynamicsError::Diverged(m)) => Some(m),
             Err(e @ DynamicsError::Invalid(_)) => return Err(dyn_err(e)),
         };
-        let finite = self.state.position_m.iter().all(|v| v.is_finite()) && self.state.yaw_rad.is_finite();
+        let new_state = self.dyn_.state();
+        let finite = new_state.position_m.iter().all(|v| v.is_finite())
+            && new_state.yaw_rad.is_finite()
+            && new_state.time_s.is_finite();
+        // Keep the last finite state so the final observation and info stay
+        // usable (an RL buffer must never see NaN).
+        if finite {
+            self.state = new_state;
+        }
         let diverged = diverged.or_else(|| (!finite).then(|| "non-finite vehicle state".to_string()));
 
         let rel = relative(self.state.position_m, self.state.yaw_rad, goal_m);
