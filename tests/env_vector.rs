@@ -115,3 +115,26 @@ fn boxed_dyn_envs_work_in_the_runner() {
     assert_eq!(v.observation_space().dim(), 5);
     assert_eq!(v.action_space().dim(), 2);
 }
+
+#[test]
+fn run_episode_and_step_rate_helpers() {
+    use blimpsim::env::{measure_step_rate, run_episode};
+    let mut env = envs(1).pop().unwrap();
+    let mut rewards = 0.0;
+    let mut n = 0;
+    let s = run_episode(&mut env, 4, Some(300), policy, |r| {
+        rewards += r.reward;
+        n += 1;
+    })
+    .unwrap();
+    assert_eq!((s.steps, n), (300, 300));
+    assert!(!s.truncated && !s.terminated);
+    assert!((s.total_reward - rewards).abs() < 1e-9);
+    let s = run_episode(&mut env, 4, None, policy, |_| {}).unwrap();
+    assert_eq!(s.steps, 2000);
+    assert!(s.truncated);
+    assert_eq!(s.last_info.unwrap().step, 2000);
+    let mut v = VecEnv::new(envs(2), 2).unwrap();
+    let rate = measure_step_rate(&mut v, 1, 100).unwrap();
+    assert!(rate.is_finite() && rate > 0.0);
+}

@@ -301,6 +301,53 @@ pub fn splitmix64(mut x: u64) -> u64 {
     z ^ (z >> 31)
 }
 
+/// Totals of one episode run by [`run_episode`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeSummary {
+    pub steps: u64,
+    pub total_reward: f64,
+    pub terminated: bool,
+    pub truncated: bool,
+    /// The info of the last step (None if no step was taken).
+    pub last_info: Option<StepInfo>,
+}
+
+/// Runs one episode: reset with `seed`, then `policy(observation)` until the
+/// episode ends or `max_steps` steps were taken; `on_step` sees every result
+/// (logging, metrics, progress).
+pub fn run_episode<E: Env + ?Sized>(
+    env: &mut E,
+    seed: u64,
+    max_steps: Option<u64>,
+    mut policy: impl FnMut(&[f64]) -> Vec<f64>,
+    mut on_step: impl FnMut(&StepResult),
+) -> Result<EpisodeSummary, EnvError> {
+    let mut obs = env.reset(seed)?;
+    let mut sum = EpisodeSummary {
+        steps: 0,
+        total_reward: 0.0,
+        terminated: false,
+        truncated: false,
+        last_info: None,
+    };
+    while max_steps.is_none_or(|m| sum.steps < m) {
+        let action = policy(&obs);
+        let r = env.step(&action)?;
+        on_step(&r);
+        sum.steps += 1;
+        sum.total_reward += r.reward;
+        sum.terminated = r.terminated;
+        sum.truncated = r.truncated;
+        let done = r.done();
+        obs = r.observation;
+        sum.last_info = Some(r.info);
+        if done {
+            break;
+        }
+    }
+    Ok(sum)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

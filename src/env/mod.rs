@@ -27,8 +27,8 @@ pub mod vector;
 pub mod waypoints;
 
 pub use api::{
-    BoxSpace, Conditions, Env, EnvError, Event, FailureReason, Observation, Pose, RewardTerm,
-    StepInfo, StepResult,
+    run_episode, BoxSpace, Conditions, Env, EnvError, EpisodeSummary, Event, FailureReason,
+    Observation, Pose, RewardTerm, StepInfo, StepResult,
 };
 pub use blimp::{
     blimp_nav_env, BlimpDynamics, BlimpNav, BlimpNavConfig, BlimpNavEnv, BuoyancySetting,
@@ -38,7 +38,7 @@ pub use metrics::{b_scores, BScoreRow, BScoreWeights, RunMetrics, Trial};
 pub use mixer::{mix, QDistribution, QMode, QSpecError};
 pub use residual::{MixedEnv, MixedStep, ResidualTask, TaskOutcome};
 pub use turtle::{turtle_env, TurtleConfig, TurtleEnv, TurtleSim, TurtleTestSummary};
-pub use vector::{VecEnv, VecStep};
+pub use vector::{measure_step_rate, VecEnv, VecStep};
 pub use waypoints::{CoilReport, CoilRunConfig, WaypointTracker};
 
 /// A base controller (H-infinity, PID, or none) seen by an environment.

@@ -160,25 +160,23 @@ impl<E: Env> VecEnv<E> {
         }
         let chunk = n.div_ceil(self.threads);
         let f = &f;
+        let run_chunk = move |c: usize, slots: &mut [Slot<E>]| {
+            slots
+                .iter_mut()
+                .enumerate()
+                .map(|(j, s)| {
+                    let i = c * chunk + j;
+                    f(i, s).map_err(|e| wrap(i, e))
+                })
+                .collect::<Vec<_>>()
+        };
         let mut results: Vec<Result<R, EnvError>> = Vec::with_capacity(n);
         std::thread::scope(|scope| {
-            let handles: Vec<_> = self
-                .slots
-                .chunks_mut(chunk)
-                .enumerate()
-                .map(|(c, slots)| {
-                    scope.spawn(move || {
-                        slots
-                            .iter_mut()
-                            .enumerate()
-                            .map(|(j, s)| {
-                                let i = c * chunk + j;
-                                f(i, s).map_err(|e| wrap(i, e))
-                            })
-                            .collect::<Vec<_>>()
-                    })
-                })
-                .collect();
+            let mut chunks = self.slots.chunks_mut(chunk).enumerate();
+            // The calling thread steps the first chunk itself: one spawn fewer.
+            let (c0, first) = chunks.next().expect("at least one environment");
+            let handles: Vec<_> = chunks.map(|(c, slots)| scope.spawn(move || run_chunk(c, slots))).collect();
+            results.extend(run_chunk(c0, first));
             for h in handles {
                 match h.join() {
                     Ok(v) => results.extend(v),
@@ -188,4 +186,17 @@ impl<E: Env> VecEnv<E> {
         });
         results.into_iter().collect()
     }
+}
+
+/// Environment steps per wall-clock second of `vec` over `steps` vector steps
+/// with the zero action (q = 1 flies the base controller), for benchmarks.
+pub fn measure_step_rate<E: Env>(vec: &mut VecEnv<E>, seed: u64, steps: usize) -> Result<f64, EnvError> {
+    let zero = vec![vec![0.0; vec.action_space().dim()]; vec.num_envs()];
+    vec.reset(seed)?;
+    let t0 = std::time::Instant::now();
+    for _ in 0..steps {
+        vec.step(&zero)?;
+    }
+    let dt = t0.elapsed().as_secs_f64().max(1e-9);
+    Ok((steps * vec.num_envs()) as f64 / dt)
 }
