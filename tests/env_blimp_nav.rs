@@ -1,4 +1,5 @@
 //! BlimpNavEnv on a kinematic stand-in for the physics: coil runs, failures,
+#![allow(clippy::needless_range_loop)]
 //! training episodes, noise and determinism.
 
 mod env_support;
@@ -312,4 +313,17 @@ fn invalid_configs_are_rejected() {
             Ok(_) => panic!("accepted {cfg:?}"),
         }
     }
+}
+
+#[test]
+fn coil_ground_failure_counts_the_step_once() {
+    let cfg = BlimpNavConfig { min_altitude_m: Some(99.0), ..BlimpNavConfig::coil_test() };
+    let (ctl, _) = ConstController::boxed(&[0.0, -1.0, 0.0, 0.0]);
+    let mut env = blimp_nav_env(cfg, KinematicBlimp::new(), ctl, QDistribution::Const(1.0), QMode::PerEpisode).unwrap();
+    let steps = run(&mut env, 0, [0.0; 4], 1000);
+    let last = steps.last().unwrap();
+    assert!(last.terminated && matches!(last.info.failure(), Some(FailureReason::Ground { .. })));
+    let rep = env.task().coil_report().unwrap();
+    assert_eq!(rep.total_steps as usize, steps.len());
+    assert!(rep.fail_reason.unwrap().contains("ground"));
 }

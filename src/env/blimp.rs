@@ -13,6 +13,35 @@
 //! the base controller but does not end the episode (so the 4-7 waypoints of
 //! a list are actually flown). The coil test ends on success (19 hits) or on
 //! failure (1200 s of simulated time, divergence, ground).
+//!
+//! Adapter to the MuJoCo blimp (to add next to `crate::physics` once it has
+//! landed; the error mapping depends on `PhysicsError`'s variants):
+//!
+//! ```ignore
+//! impl BlimpDynamics for physics::Blimp {
+//!     fn reset(&mut self, p: [f64; 3], yaw: f64, seed: u64) -> Result<(), DynamicsError> {
+//!         physics::Blimp::reset(self, p, yaw, seed).map_err(to_dyn)
+//!     }
+//!     fn set_buoyancy_level(&mut self, b: f64) -> Result<(), DynamicsError> {
+//!         physics::Blimp::set_buoyancy_level(self, b); Ok(())
+//!     }
+//!     fn set_wind(&mut self, w: WindSpec) -> Result<(), DynamicsError> {
+//!         physics::Blimp::set_wind(self, WindConfig { mean_mps: w.mean_mps, turbulence: w.turbulence, seed: w.seed });
+//!         Ok(())
+//!     }
+//!     fn step_control(&mut self, c: [f64; 4], dt_s: f64) -> Result<(), DynamicsError> {
+//!         physics::Blimp::step_control(self, c, dt_s).map_err(to_dyn)
+//!     }
+//!     fn state(&self) -> DynamicsState {
+//!         let s = physics::Blimp::state(self);
+//!         DynamicsState { time_s: s.time_s, position_m: s.position_m, quat_wxyz: s.quat_wxyz,
+//!             roll_rad: s.roll_rad, pitch_rad: s.pitch_rad, yaw_rad: s.yaw_rad,
+//!             velocity_world_mps: s.velocity_world_mps,
+//!             angular_velocity_body_rad_s: s.angular_velocity_body_rad_s }
+//!     }
+//! }
+//! // to_dyn: divergence -> DynamicsError::Diverged, everything else -> Invalid.
+//! ```
 
 use super::api::{
     BoxSpace, Conditions, EnvError, Event, FailureReason, Pose, RewardTerm, StepInfo,
@@ -480,7 +509,16 @@ impl<D: BlimpDynamics> ResidualTask for BlimpNav<D> {
             out.goal_changed = true;
         }
 
-        if let Some(c) = &mut self.coil {
+        let z = self.state.position_m[2];
+        let ground = self.cfg.min_altitude_m.is_some_and(|z_min| z < z_min);
+        if ground {
+            let reason = FailureReason::Ground { altitude_m: z };
+            if let Some(c) = &mut self.coil {
+                c.fail(self.state.time_s, reason.clone());
+            }
+            out.events.push(Event::Failure { reason });
+            out.terminated = true;
+        } else if let Some(c) = &mut self.coil {
             match c.record(self.state.time_s, rel.distance_m, s.mixed, hit.is_some()) {
                 RunStatus::Running => {}
                 RunStatus::Succeeded => {
@@ -493,19 +531,6 @@ impl<D: BlimpDynamics> ResidualTask for BlimpNav<D> {
                     // A time limit is a truncation in Gymnasium's sense.
                     out.truncated = timeout;
                     out.terminated = !timeout;
-                }
-            }
-        }
-        if !out.terminated && !out.truncated {
-            if let Some(z_min) = self.cfg.min_altitude_m {
-                let z = self.state.position_m[2];
-                if z < z_min {
-                    let reason = FailureReason::Ground { altitude_m: z };
-                    if let Some(c) = &mut self.coil {
-                        c.fail(self.state.time_s, reason.clone());
-                    }
-                    out.events.push(Event::Failure { reason });
-                    out.terminated = true;
                 }
             }
         }

@@ -311,7 +311,7 @@ impl CoilRun {
         &self.status
     }
 
-    /// Ends the run with a failure (e.g. divergence).
+    /// Ends the run with a failure on a step that is not `record`ed (divergence, ground).
     pub fn fail(&mut self, time_s: f64, reason: FailureReason) {
         if self.status == RunStatus::Running {
             self.steps += 1;

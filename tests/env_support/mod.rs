@@ -1,6 +1,6 @@
 //! Small local controllers and a kinematic blimp stand-in for the env tests
 //! (the real base controllers and physics live in other modules).
-#![allow(dead_code)]
+#![allow(dead_code, clippy::needless_range_loop)]
 
 use blimpsim::env::blimp_errors as be;
 use blimpsim::env::turtle_errors as te;
