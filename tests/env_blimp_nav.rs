@@ -1,6 +1,6 @@
 //! BlimpNavEnv on a kinematic stand-in for the physics: coil runs, failures,
-#![allow(clippy::needless_range_loop)]
 //! training episodes, noise and determinism.
+#![allow(clippy::needless_range_loop)]
 
 mod env_support;
 
