@@ -1,0 +1,7 @@
+//! Evaluation: flying test episodes, metrics, sweeps and tables.
+//!
+//! This layer sits on top of everything else (env, control, rl); the CLI is
+//! a thin wrapper around it.
+
+pub mod controllers;
+pub mod fly;
