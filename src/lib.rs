@@ -4,3 +4,5 @@
 pub mod env;
 pub mod mujoco;
 pub mod info;
+pub mod physics;
+pub mod bench;

@@ -26,6 +26,30 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run the blimp physics validation scenarios (exit 1 if any fails).
+    PhysicsCheck {
+        /// MJCF model file.
+        #[arg(long, default_value = DEFAULT_MODEL)]
+        model: PathBuf,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+        /// Also report the linearised response around the paper's trims.
+        #[arg(long)]
+        linearised: bool,
+    },
+    /// Measure simulation speed (steps per second, real-time factor).
+    Bench {
+        /// MJCF model file.
+        #[arg(long, default_value = DEFAULT_MODEL)]
+        model: PathBuf,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+        /// Measuring rounds per figure (the best counts).
+        #[arg(long, default_value_t = 5)]
+        rounds: usize,
+    },
 }
 
 fn run(cli: Cli) -> Result<()> {
@@ -39,6 +63,65 @@ fn run(cli: Cli) -> Result<()> {
                 println!("{summary}");
             }
         }
+        Command::PhysicsCheck { model, json, linearised } => physics_check(&model, json, linearised)?,
+        Command::Bench { model, json, rounds } => bench(&model, json, rounds)?,
+    }
+    Ok(())
+}
+
+fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(len);
+    if let Ok(style) = indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg}") {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_prefix(what.to_string());
+    bar
+}
+
+fn physics_check(model: &std::path::Path, json: bool, linearised: bool) -> Result<()> {
+    use blimpsim::physics::{check, linear};
+    let model = std::sync::Arc::new(Model::from_xml_path(model)?);
+    let bar = progress_bar(check::SCENARIOS.len() as u64, "physics-check");
+    let report = check::run_all(&model, |name| {
+        bar.set_message(name.to_string());
+        bar.inc(1);
+    })
+    .context("running the physics scenarios")?;
+    bar.finish_and_clear();
+    let lin = if linearised { Some(linear::report(&model).context("linearising around the trims")?) } else { None };
+    if json {
+        let mut value = serde_json::to_value(&report).context("serialising the report")?;
+        if let (Some(l), Some(obj)) = (&lin, value.as_object_mut()) {
+            obj.insert("linearised".into(), serde_json::to_value(l).context("serialising the linearisation")?);
+        }
+        println!("{}", serde_json::to_string_pretty(&value).context("serialising the report")?);
+    } else {
+        println!("{report}");
+        if let Some(l) = &lin {
+            println!("\n{l}");
+        }
+    }
+    let failed: Vec<&str> = report.scenarios.iter().filter(|s| !s.pass).map(|s| s.name.as_str()).collect();
+    if !failed.is_empty() {
+        anyhow::bail!("{} physics scenario(s) failed: {}", failed.len(), failed.join(", "));
+    }
+    Ok(())
+}
+
+fn bench(model: &std::path::Path, json: bool, rounds: usize) -> Result<()> {
+    if rounds == 0 {
+        anyhow::bail!("--rounds must be at least 1");
+    }
+    let model = std::sync::Arc::new(Model::from_xml_path(model)?);
+    let mut report = blimpsim::bench::BenchReport::default();
+    let options = blimpsim::bench::BenchOptions { rounds, ..Default::default() };
+    let bar = progress_bar(rounds as u64, "bench physics");
+    blimpsim::bench::physics_figures(&mut report, &model, options, || bar.inc(1)).context("physics benchmark")?;
+    bar.finish_and_clear();
+    if json {
+        println!("{}", serde_json::to_string_pretty(&report.to_json()).context("serialising the report")?);
+    } else {
+        println!("{report}");
     }
     Ok(())
 }

@@ -175,6 +175,16 @@ impl Data {
     read_view!(qfrc_bias, qfrc_bias, |m: &Model| m.nv(), "Coriolis/centrifugal/gravity force (nv).");
     read_view!(qfrc_passive, qfrc_passive, |m: &Model| m.nv(), "Passive force (nv), including MuJoCo's fluid forces.");
     read_view!(qfrc_actuator, qfrc_actuator, |m: &Model| m.nv(), "Actuator force (nv).");
+    read_view!(qacc_smooth, qacc_smooth, |m: &Model| m.nv(), "Unconstrained acceleration (nv), after fwd_acceleration.");
+    read_view!(
+        cvel_all,
+        cvel,
+        |m: &Model| 6 * m.nbody(),
+        "Body spatial velocities (nbody x 6, [angular; linear], world orientation, linear part at the subtree CoM of the body's root)."
+    );
+    read_view!(subtree_com_all, subtree_com, |m: &Model| 3 * m.nbody(), "Subtree centres of mass (nbody x 3), world frame.");
+    read_view!(xaxis_all, xaxis, |m: &Model| 3 * m.njnt(), "Joint axes (njnt x 3), world frame.");
+    read_view!(xanchor_all, xanchor, |m: &Model| 3 * m.njnt(), "Joint anchor points (njnt x 3), world frame.");
     read_view!(sensordata, sensordata, |m: &Model| m.nsensordata(), "Sensor readings.");
     read_view!(xpos_all, xpos, |m: &Model| 3 * m.nbody(), "Body frame positions (nbody x 3).");
     read_view!(xquat_all, xquat, |m: &Model| 4 * m.nbody(), "Body orientations (nbody x 4, w x y z).");
@@ -218,6 +228,34 @@ impl Data {
         let mut dst = vec![0.0; nv * nv];
         unsafe { sys::mj_fullM(self.model.as_ptr(), dst.as_mut_ptr(), self.raw().qM) };
         dst
+    }
+
+    /// Solves M x = y for `n` right-hand sides stacked in `y` (n x nv), with
+    /// the factorisation of the current joint-space inertia (mj_solveM;
+    /// needs step1/forward).
+    pub fn solve_mass(&mut self, x: &mut [f64], y: &[f64], n: usize) -> MjResult<()> {
+        let nv = self.model.nv();
+        for (what, len) in [("solve_mass x", x.len()), ("solve_mass y", y.len())] {
+            if len != n * nv {
+                return Err(MjError::Length { what, expected: n * nv, got: len });
+            }
+        }
+        if n == 0 {
+            return Ok(());
+        }
+        unsafe { sys::mj_solveM(self.model.as_ptr(), self.ptr, x.as_mut_ptr(), y.as_ptr(), n as i32) };
+        Ok(())
+    }
+
+    /// Like [`Data::full_mass_matrix`], into a caller's buffer (nv x nv), so
+    /// per-step code does not allocate.
+    pub fn full_mass_matrix_into(&self, dst: &mut [f64]) -> MjResult<()> {
+        let nv = self.model.nv();
+        if dst.len() != nv * nv {
+            return Err(MjError::Length { what: "full_mass_matrix_into", expected: nv * nv, got: dst.len() });
+        }
+        unsafe { sys::mj_fullM(self.model.as_ptr(), dst.as_mut_ptr(), self.raw().qM) };
+        Ok(())
     }
 
     /// World-frame translational and rotational Jacobians (3 x nv each,

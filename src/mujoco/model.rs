@@ -127,6 +127,25 @@ impl Model {
         Ok(Model { ptr, source })
     }
 
+    /// A deep copy (mj_copyModel) with another time step: the way to change
+    /// the step of a model that is already shared.
+    pub fn with_timestep(&self, dt_s: f64) -> MjResult<Model> {
+        install_handlers();
+        let ptr = unsafe { sys::mj_copyModel(std::ptr::null_mut(), self.ptr) };
+        if let Some(e) = take_error() {
+            if !ptr.is_null() {
+                unsafe { sys::mj_deleteModel(ptr) };
+            }
+            return Err(MjError::Engine(e));
+        }
+        if ptr.is_null() {
+            return Err(MjError::Engine("mj_copyModel returned NULL (out of memory?)".into()));
+        }
+        let mut copy = Model { ptr, source: self.source.clone() };
+        copy.set_timestep_s(dt_s);
+        Ok(copy)
+    }
+
     pub(crate) fn raw(&self) -> &sys::mjModel {
         unsafe { &*self.ptr }
     }
@@ -181,6 +200,10 @@ impl Model {
     /// Air density from `<option density>`, kg/m^3.
     pub fn density(&self) -> f64 {
         self.raw().opt.density
+    }
+    /// `<option viscosity>`, Pa s.
+    pub fn viscosity(&self) -> f64 {
+        self.raw().opt.viscosity
     }
     /// `<option wind>`, m/s (world frame).
     pub fn wind(&self) -> [f64; 3] {
@@ -265,6 +288,22 @@ impl Model {
     }
     pub fn jnt_dofadr(&self, joint: usize) -> usize {
         self.slice(self.raw().jnt_dofadr, self.njnt(), 1)[joint] as usize
+    }
+    /// Body a joint belongs to.
+    pub fn joint_body(&self, joint: usize) -> usize {
+        self.slice(self.raw().jnt_bodyid, self.njnt(), 1)[joint] as usize
+    }
+    pub fn joint_is_free(&self, joint: usize) -> bool {
+        self.slice(self.raw().jnt_type, self.njnt(), 1)[joint] == sys::mjtJoint::mjJNT_FREE as i32
+    }
+    pub fn geom_body(&self, geom: usize) -> usize {
+        self.slice(self.raw().geom_bodyid, self.ngeom(), 1)[geom] as usize
+    }
+    /// The joint an actuator drives, when its transmission is a joint.
+    pub fn actuator_joint(&self, act: usize) -> Option<usize> {
+        let kind = self.slice(self.raw().actuator_trntype, self.nu(), 1)[act];
+        let id = self.slice(self.raw().actuator_trnid, self.nu(), 2)[2 * act];
+        (kind == sys::mjtTrn::mjTRN_JOINT as i32 && id >= 0).then_some(id as usize)
     }
     /// Control range of an actuator (only meaningful when ctrllimited).
     pub fn actuator_ctrlrange(&self, act: usize) -> [f64; 2] {

@@ -1,0 +1,100 @@
+//! The blimp under MuJoCo 2.2.2: the MJCF model `models/blimp.xml` plus a
+//! plugin that applies, every physics step, what MuJoCo 2.2.2 cannot:
+//! buoyancy, the envelope's full added mass (exact, including the
+//! acceleration term) with its Munk/Coriolis terms, hull/fin/flap lift and
+//! drag with stall, thrust vectoring with motor lag and servo rate limits,
+//! and mean wind with seeded Dryden turbulence.
+//!
+//! Units are SI throughout (m, s, kg, N, rad). World frame: x forward/east,
+//! z up. Body frame: x to the nose, y to port, z up. Command channels and
+//! their meaning: [`actuators`] (rudder zeta > 0 yaws to starboard,
+//! elevator eta > 0 pitches up, servo epsilon: -1 thrust forward, 0 up,
+//! +1 backward; thrust delta reversible).
+//!
+//! Stages, one concept each: [`table`] (coefficients), [`aero`] (surface
+//! forces), [`lamb`] (added-mass matrix), [`added_mass`] (the exact solve),
+//! [`dryden`] (turbulence), [`actuators`] (commands -> servo/motor state),
+//! [`params`] (reading the model), [`blimp`] (the pipeline), [`check`]
+//! (validation scenarios), [`linear`] (trim/linearised response).
+
+pub mod actuators;
+pub mod added_mass;
+pub mod aero;
+pub mod blimp;
+pub mod check;
+pub mod dryden;
+pub mod lamb;
+pub mod linear;
+pub mod params;
+pub mod table;
+
+pub use blimp::{default_model_path, Blimp, BlimpState};
+
+use crate::mujoco::MjError;
+
+/// Wind: a steady mean plus optional Dryden turbulence.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct WindConfig {
+    /// Mean wind, world frame (x forward/east, z up), m/s.
+    pub mean_mps: [f64; 3],
+    /// Dryden gusts on/off. Their intensity follows MIL-F-8785C from the
+    /// horizontal mean wind speed (sigma_w = 0.1 W20), so no mean wind means
+    /// no gusts.
+    pub turbulence: bool,
+    /// Seed of the gust stream (combined with the reset seed).
+    pub seed: u64,
+}
+
+impl Default for WindConfig {
+    fn default() -> Self {
+        WindConfig { mean_mps: [0.0; 3], turbulence: false, seed: 0 }
+    }
+}
+
+/// How to build a [`Blimp`].
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BlimpConfig {
+    /// Lift as a fraction of nominal (1.0 = neutrally buoyant; the paper
+    /// tests 0.93 and 1.07). In (0, 2].
+    pub buoyancy_level: f64,
+    pub wind: WindConfig,
+    /// Physics step, s; None = the model's converged default (0.02 s).
+    pub physics_dt_s: Option<f64>,
+}
+
+impl Default for BlimpConfig {
+    fn default() -> Self {
+        BlimpConfig { buoyancy_level: 1.0, wind: WindConfig::default(), physics_dt_s: None }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum PhysicsError {
+    #[error("invalid command on channel {channel} ({}): {value} is not a finite number", channel_name(*channel))]
+    InvalidCommand { channel: usize, value: f64 },
+    #[error("invalid control duration {duration_s} s: it must be a positive whole number of physics steps of {dt_s} s")]
+    InvalidDuration { duration_s: f64, dt_s: f64 },
+    #[error("invalid blimp configuration: {0}")]
+    InvalidConfig(String),
+    #[error("the model is not a usable blimp: {0}")]
+    InvalidModel(String),
+    #[error("blimp simulation diverged at t = {time_s:.3} s: {reason}")]
+    Diverged { time_s: f64, reason: String },
+    #[error(transparent)]
+    Mujoco(MjError),
+}
+
+fn channel_name(channel: usize) -> &'static str {
+    ["rudder zeta", "elevator eta", "servo epsilon", "thrust delta"].get(channel).copied().unwrap_or("unknown")
+}
+
+impl From<MjError> for PhysicsError {
+    fn from(e: MjError) -> Self {
+        match e {
+            MjError::Diverged { time_s, warning } => {
+                PhysicsError::Diverged { time_s, reason: format!("MuJoCo: {warning} (MuJoCo reset the state)") }
+            }
+            other => PhysicsError::Mujoco(other),
+        }
+    }
+}
