@@ -58,7 +58,7 @@
          added-mass solve). -->
     <default class="flap">
       <joint type="hinge" range="-0.8727 0.8727" armature="0.02"/>
-      <general gaintype="fixed" gainprm="10" biastype="affine" biasprm="0 -10 -1.1" ctrlrange="-0.7854 0.7854"/>
+      <general gaintype="fixed" gainprm="40" biastype="affine" biasprm="0 -40 -2.2" ctrlrange="-0.7854 0.7854"/>
       <geom type="box" size="0.25 0.005 0.16" pos="-0.25 0 0" mass="0.113" material="flap"/>
     </default>
   </default>
@@ -199,6 +199,6 @@
     <general name="rudder_bottom" class="flap" joint="rudder_bottom"/>
     <general name="elevator_left" class="flap" joint="elevator_left"/>
     <general name="elevator_right" class="flap" joint="elevator_right"/>
-    <general name="stick" joint="stick" gaintype="fixed" gainprm="10" biastype="affine" biasprm="0 -10 -1.5" ctrlrange="-1.5708 1.5708"/>
+    <general name="stick" joint="stick" gaintype="fixed" gainprm="40" biastype="affine" biasprm="0 -40 -3.0" ctrlrange="-1.5708 1.5708"/>
   </actuator>
 </mujoco>

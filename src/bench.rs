@@ -53,7 +53,8 @@ impl std::fmt::Display for BenchReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(f, "{:<28} {:>14}  unit", "figure", "value")?;
         for x in &self.figures {
-            writeln!(f, "{:<28} {:>14.1}  {}", x.name, x.value, x.unit)?;
+            let precision = if x.value.abs() >= 100.0 { 1 } else { 4 };
+            writeln!(f, "{:<28} {:>14.*}  {}", x.name, precision, x.value, x.unit)?;
         }
         write!(f, "ratios")?;
         for x in &self.ratios {

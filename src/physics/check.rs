@@ -443,16 +443,16 @@ pub fn trajectory_gap(a: &[BlimpState], b: &[BlimpState]) -> (f64, f64, f64, f64
 }
 
 /// The model's step against half of it on the convergence manoeuvre:
-/// position within 1 % of the distance flown, yaw within 2 deg.
+/// position within 0.5 % of the distance flown, yaw within 1 deg.
 pub fn dt_convergence(model: &Arc<Model>) -> Result<(Scenario, Scenario), PhysicsError> {
     let dt = model.timestep_s();
     let full = convergence_run(model, dt)?;
     let half = convergence_run(model, dt / 2.0)?;
     let (pos, yaw, tilt, path) = trajectory_gap(&full, &half);
-    let position = Scenario::new("dt_convergence_position", pos, 0.0, "m", 0.01 * path)
+    let position = Scenario::new("dt_convergence_position", pos, 0.0, "m", 0.005 * path)
         .with("dt_s", dt)
         .with("path_m", path)
         .with("roll_pitch_gap_deg", tilt);
-    let yaw = Scenario::new("dt_convergence_yaw", yaw, 0.0, "deg", 2.0).with("dt_s", dt);
+    let yaw = Scenario::new("dt_convergence_yaw", yaw, 0.0, "deg", 1.0).with("dt_s", dt);
     Ok((position, yaw))
 }

@@ -1,0 +1,137 @@
+//! Every `blimpsim physics-check` scenario as a test, plus the side figures
+//! each one reports.
+
+use blimpsim::mujoco::Model;
+use blimpsim::physics::check::{self, Scenario};
+use blimpsim::physics::default_model_path;
+use std::sync::Arc;
+
+fn model() -> Arc<Model> {
+    Arc::new(Model::from_xml_path(default_model_path()).expect("bundled model loads"))
+}
+
+fn assert_pass(s: &Scenario) {
+    assert!(
+        s.pass,
+        "{}: measured {} {} vs expected {} +- {} ({:?})",
+        s.name, s.measured, s.unit, s.expected, s.tolerance, s.extra
+    );
+}
+
+#[test]
+fn hover_drift() {
+    let s = check::hover_drift(&model()).unwrap();
+    assert_pass(&s);
+}
+
+#[test]
+fn sink_terminal_velocity() {
+    let s = check::terminal_velocity(&model(), 0.93).unwrap();
+    assert_pass(&s);
+    assert!(s.measured < 0.0 && s.expected < 0.0);
+    // The analytic drag area: two hull points (1.57 m^2, cd 1.2), two side
+    // fins and two elevator flaps (0.16 m^2, cd 1.2) face the vertical flow.
+    assert!((s.extra["drag_area_m2"] - (2.0 * 1.57 + 4.0 * 0.16) * 1.2).abs() < 1e-12);
+}
+
+#[test]
+fn climb_terminal_velocity() {
+    let s = check::terminal_velocity(&model(), 1.07).unwrap();
+    assert_pass(&s);
+    assert!(s.measured > 0.0);
+}
+
+#[test]
+fn surge_sway_yaw_added_mass() {
+    let m = model();
+    for axis in [check::Axis::Surge, check::Axis::Sway, check::Axis::Yaw] {
+        let s = check::envelope_added_mass(&m, axis).unwrap();
+        assert_pass(&s);
+        // The added mass matters: without it the acceleration would be
+        // F / m, far from what was measured.
+        let (without, name) = match axis {
+            check::Axis::Yaw => (s.extra["torque_nm"] / s.extra["body_izz_kgm2"], "yaw"),
+            _ => (s.extra["force_n"] / s.extra["body_mass_kg"], "linear"),
+        };
+        assert!(s.measured < 0.9 * without, "{name}: {} vs {without}", s.measured);
+    }
+    let sway = check::envelope_added_mass(&m, check::Axis::Sway).unwrap();
+    // k2 rho V for the 5 m x 2 m spheroid: 0.762 * 1.2041 * 10.472 kg.
+    assert!((sway.extra["added_mass_kg"] - 9.607).abs() < 0.01, "{:?}", sway.extra);
+}
+
+#[test]
+fn added_mass_energy_is_conserved() {
+    let s = check::added_mass_energy(&model()).unwrap();
+    assert_pass(&s);
+    // The envelope really tumbled (the Munk moment acted) ...
+    assert!(s.extra["max_pitch_rate_rad_s"] > 0.3, "{:?}", s.extra);
+    // ... and the raw drift halves with the step (first-order integration).
+    let ratio = s.extra["energy_change_dt_1ms"] / s.extra["energy_change_dt_0_5ms"];
+    assert!((ratio - 2.0).abs() < 0.05, "{ratio}");
+}
+
+#[test]
+fn max_speed() {
+    let s = check::max_speed(&model()).unwrap();
+    assert_pass(&s);
+    assert!((s.extra["thrust_n"] - 2.0 * 9.3).abs() < 1e-6);
+}
+
+#[test]
+fn wind_drift() {
+    let s = check::wind_drift(&model()).unwrap();
+    assert_pass(&s);
+    // Closer: the remaining lag is the analytic 1/t tail of quadratic drag.
+    let lag = s.expected - s.measured;
+    assert!((lag - s.extra["analytic_lag_mps"]).abs() < 0.003, "lag {lag} vs {}", s.extra["analytic_lag_mps"]);
+}
+
+#[test]
+fn dt_convergence() {
+    let m = model();
+    let (position, yaw) = check::dt_convergence(&m).unwrap();
+    assert_pass(&position);
+    assert_pass(&yaw);
+    assert!(position.extra["path_m"] > 30.0, "the manoeuvre must go somewhere: {:?}", position.extra);
+    // A step twice as long is measurably worse (first-order integrator):
+    // the test can tell steps apart.
+    let coarse = check::convergence_run(&m, 2.0 * m.timestep_s()).unwrap();
+    let fine = check::convergence_run(&m, m.timestep_s()).unwrap();
+    let (gap, _, _, _) = check::trajectory_gap(&coarse, &fine);
+    assert!(gap > 1.5 * position.measured, "{gap} vs {}", position.measured);
+}
+
+#[test]
+fn run_all_reports_every_scenario() {
+    let m = model();
+    let mut seen = Vec::new();
+    let report = check::run_all(&m, |n| seen.push(n.to_string())).unwrap();
+    assert_eq!(seen.len(), check::SCENARIOS.len());
+    assert!(report.all_pass(), "{report}");
+    let json = serde_json::to_value(&report).unwrap();
+    for key in ["mass_kg", "hull_length_m", "hull_diameter_m", "hull_volume_m3", "air_density", "cg_below_cb_m"] {
+        assert!(json["model"][key].is_number(), "model.{key}");
+    }
+    assert!((json["model"]["mass_kg"].as_f64().unwrap() - 11.3).abs() < 1e-9);
+    assert!((json["model"]["cg_below_cb_m"].as_f64().unwrap() - 0.34).abs() < 0.005);
+    let names: Vec<&str> = json["scenarios"].as_array().unwrap().iter().map(|s| s["name"].as_str().unwrap()).collect();
+    for n in [
+        "hover_drift",
+        "sink_terminal_velocity",
+        "climb_terminal_velocity",
+        "surge_added_mass",
+        "sway_added_mass",
+        "yaw_added_inertia",
+        "max_speed",
+        "wind_drift",
+    ] {
+        assert!(names.contains(&n), "{n} missing from {names:?}");
+    }
+    let surge = json["scenarios"].as_array().unwrap().iter().find(|s| s["name"] == "surge_added_mass").unwrap();
+    for key in ["measured", "expected", "unit", "tolerance", "pass", "force_n", "body_mass_kg"] {
+        assert!(!surge[key].is_null(), "surge_added_mass.{key}");
+    }
+    let wind = json["scenarios"].as_array().unwrap().iter().find(|s| s["name"] == "wind_drift").unwrap();
+    assert_eq!(wind["wind_mps"], 1.0);
+}
