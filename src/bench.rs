@@ -124,7 +124,7 @@ pub fn physics_figures(
         let r = rate(s, 1000, || -> Result<(), PhysicsError> {
             // Without buoyancy the raw model falls: restart it now and then.
             raw_steps += 1;
-            if raw_steps % 20_000 == 0 {
+            if raw_steps.is_multiple_of(20_000) {
                 raw = raw_start.clone();
             }
             raw.step()?;

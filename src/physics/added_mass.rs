@@ -140,7 +140,7 @@ pub fn cholesky_solve(a: &mut [f64], b: &mut [f64], n: usize) -> Result<(), usiz
         for k in 0..j {
             diag -= a[j * n + k] * a[j * n + k];
         }
-        if !(diag > 0.0) {
+        if diag.is_nan() || diag <= 0.0 {
             return Err(j);
         }
         let ljj = diag.sqrt();

@@ -140,6 +140,7 @@ fn check_wind(w: &WindConfig) -> Result<(), PhysicsError> {
 impl Blimp {
     /// Builds a blimp on a loaded model, checking that the model has every
     /// part and coefficient the plugin needs and that the config is sane.
+    /// It starts as after `reset([0, 0, 100], 0, 0)`.
     pub fn new(model: Arc<Model>, config: &BlimpConfig) -> Result<Blimp, PhysicsError> {
         check_buoyancy(config.buoyancy_level)?;
         check_wind(&config.wind)?;
@@ -199,7 +200,8 @@ impl Blimp {
 
     /// At rest at `position_m` (envelope centre) heading `yaw_rad`, level,
     /// actuators settled at the neutral command [0, 0, 0, 0] (flaps 0, stick
-    /// up, motors stopped), time 0, turbulence restarted from `seed`.
+    /// up, motors stopped), time 0, turbulence restarted from `seed` (mixed
+    /// with the wind's seed) with the Dryden scale lengths of this altitude.
     pub fn reset(&mut self, position_m: [f64; 3], yaw_rad: f64, seed: u64) -> Result<(), PhysicsError> {
         self.reset_with_command(position_m, yaw_rad, seed, [0.0; 4])
     }

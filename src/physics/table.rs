@@ -17,7 +17,7 @@ impl Table {
     /// `name` labels errors.
     pub fn from_deg_pairs(name: &str, flat: &[f64]) -> Result<Table, PhysicsError> {
         let bad = |why: &str| PhysicsError::InvalidModel(format!("table '{name}': {why}"));
-        if flat.len() < 4 || flat.len() % 2 != 0 {
+        if flat.len() < 4 || !flat.len().is_multiple_of(2) {
             return Err(bad("needs at least two (angle_deg, value) pairs"));
         }
         if flat.iter().any(|v| !v.is_finite()) {
