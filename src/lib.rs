@@ -6,3 +6,4 @@ pub mod mujoco;
 pub mod info;
 pub mod physics;
 pub mod bench;
+pub mod eval;

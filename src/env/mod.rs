@@ -21,6 +21,7 @@ pub mod blimp;
 pub mod blimp_task;
 pub mod metrics;
 pub mod mixer;
+pub mod mujoco_blimp;
 pub mod residual;
 pub mod turtle;
 pub mod vector;

@@ -80,3 +80,16 @@ impl BaseController for NoBase {
         vec![0.0; self.channels]
     }
 }
+
+/// The base controller of a run, synthesised now (H-infinity) or built
+/// from its gains (PID).
+pub fn base_controller(env: EnvKind, kind: ControllerKind) -> Result<Box<dyn BaseController>, String> {
+    let channels = match env {
+        EnvKind::Blimp => crate::env::blimp_channels::LEN,
+        EnvKind::Turtle => 2,
+    };
+    match kind {
+        ControllerKind::None => Ok(Box::new(NoBase::new(channels))),
+        other => Err(format!("base controller '{}' is not available yet", other.as_str())),
+    }
+}

@@ -1,0 +1,44 @@
+//! The MuJoCo blimp of `crate::physics` as the dynamics of [`BlimpNav`](super::blimp::BlimpNav).
+
+use super::blimp::{BlimpDynamics, DynamicsError, DynamicsState, WindSpec};
+use crate::physics::{Blimp, PhysicsError, WindConfig};
+
+fn to_dynamics_error(e: PhysicsError) -> DynamicsError {
+    match e {
+        PhysicsError::Diverged { .. } => DynamicsError::Diverged(e.to_string()),
+        other => DynamicsError::Invalid(other.to_string()),
+    }
+}
+
+impl BlimpDynamics for Blimp {
+    fn reset(&mut self, position_m: [f64; 3], yaw_rad: f64, seed: u64) -> Result<(), DynamicsError> {
+        Blimp::reset(self, position_m, yaw_rad, seed).map_err(to_dynamics_error)
+    }
+
+    fn set_buoyancy_level(&mut self, b: f64) -> Result<(), DynamicsError> {
+        Blimp::set_buoyancy_level(self, b).map_err(to_dynamics_error)
+    }
+
+    fn set_wind(&mut self, wind: WindSpec) -> Result<(), DynamicsError> {
+        Blimp::set_wind(self, WindConfig { mean_mps: wind.mean_mps, turbulence: wind.turbulence, seed: wind.seed })
+            .map_err(to_dynamics_error)
+    }
+
+    fn step_control(&mut self, commands: [f64; 4], dt_s: f64) -> Result<(), DynamicsError> {
+        Blimp::step_control(self, commands, dt_s).map_err(to_dynamics_error)
+    }
+
+    fn state(&self) -> DynamicsState {
+        let s = Blimp::state(self);
+        DynamicsState {
+            time_s: s.time_s,
+            position_m: s.position_m,
+            quat_wxyz: s.quat_wxyz,
+            roll_rad: s.roll_rad,
+            pitch_rad: s.pitch_rad,
+            yaw_rad: s.yaw_rad,
+            velocity_world_mps: s.velocity_world_mps,
+            angular_velocity_body_rad_s: s.angular_velocity_body_rad_s,
+        }
+    }
+}
