@@ -1,6 +1,7 @@
 //! blimpsim: autonomous-blimp simulation on MuJoCo 2.2.2 with H-infinity
 //! base controllers and residual reinforcement learning.
 
+pub mod control;
 pub mod env;
 pub mod mujoco;
 pub mod info;

@@ -26,6 +26,13 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Synthesise the paper's H-infinity controllers and print their
+    /// verification figures and the q-bound table.
+    Synth {
+        /// Print JSON instead of tables.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 fn run(cli: Cli) -> Result<()> {
@@ -37,6 +44,15 @@ fn run(cli: Cli) -> Result<()> {
                 println!("{}", serde_json::to_string_pretty(&summary).context("serialising summary")?);
             } else {
                 println!("{summary}");
+            }
+        }
+        Command::Synth { json } => {
+            let designs = blimpsim::control::synthesize_all().context("synthesising the H-infinity controllers")?;
+            if json {
+                let report = blimpsim::control::paper::SynthReport::new(&designs);
+                println!("{}", serde_json::to_string_pretty(&report).context("serialising synthesis report")?);
+            } else {
+                print!("{designs}");
             }
         }
     }

@@ -1,0 +1,2 @@
+pub struct PidBlimp;
+pub struct PidTurtle;

@@ -1,0 +1,2 @@
+pub struct HinfBlimp;
+pub struct HinfTurtle;
