@@ -47,13 +47,15 @@ fn run(cli: Cli) -> Result<()> {
             }
         }
         Command::Synth { json } => {
+            use std::io::Write;
             let designs = blimpsim::control::synthesize_all().context("synthesising the H-infinity controllers")?;
-            if json {
+            let text = if json {
                 let report = blimpsim::control::paper::SynthReport::new(&designs);
-                println!("{}", serde_json::to_string_pretty(&report).context("serialising synthesis report")?);
+                serde_json::to_string_pretty(&report).context("serialising synthesis report")? + "\n"
             } else {
-                print!("{designs}");
-            }
+                designs.to_string()
+            };
+            std::io::stdout().lock().write_all(text.as_bytes()).context("writing to stdout")?;
         }
     }
     Ok(())

@@ -1,2 +1,295 @@
-pub struct HinfBlimp;
-pub struct HinfTurtle;
+//! Runtime H-infinity base controllers: the discretised designs with
+//! saturation and anti-windup, wrapped as [`BaseController`]s.
+//!
+//! Sign conventions (those of the paper's plant models, which the designs
+//! assume): for the blimp, a positive rudder command turns the nose towards
+//! decreasing yaw (yaw' = -20 zeta), a positive elevator command makes the
+//! blimp sink (z' = -0.4 eta), servo < 0 with positive thrust climbs and
+//! pushes forward, positive thrust moves forward. If the simulated rudder
+//! turns the other way, build the controller with
+//! [`HinfBlimp::with_yaw_rate_per_rudder_sign`]`(1.0)`.
+
+use super::lti::StateSpace;
+use super::paper::PaperDesigns;
+use super::riccati::dare;
+use super::{ControlError, Result};
+use crate::env::{blimp_channels, blimp_errors, turtle_actions, turtle_errors, BaseController};
+use nalgebra::{DMatrix, DVector};
+
+/// Anti-windup weight: the correction observer uses Q = I on the balanced
+/// controller state and R_ii = ANTIWINDUP_R * ||C_i||^2 per output (scale
+/// invariant). Small values make the controller output follow the
+/// saturated command closely while saturated.
+pub const ANTIWINDUP_R: f64 = 0.01;
+
+/// A discrete controller `x+ = A x + B e, u = C x + D e` with output limits,
+/// run in observer form
+/// `x+ = (A - L C) x + (B - L D) e + L sat(u)`.
+/// When nothing saturates this is exactly the linear controller; when a
+/// channel saturates, the state is driven by the command actually applied,
+/// so slow (near-integrator) modes do not wind up. L comes from a discrete
+/// Riccati equation, so A - L C is Schur stable.
+#[derive(Debug, Clone)]
+pub struct SaturatedController {
+    a_aw: DMatrix<f64>,
+    b_aw: DMatrix<f64>,
+    l: DMatrix<f64>,
+    c: DMatrix<f64>,
+    d: DMatrix<f64>,
+    lo: DVector<f64>,
+    hi: DVector<f64>,
+    x: DVector<f64>,
+    xn: DVector<f64>,
+    e: DVector<f64>,
+    u: DVector<f64>,
+    dt_s: f64,
+}
+
+impl SaturatedController {
+    pub fn new(kd: &StateSpace, lo: &[f64], hi: &[f64]) -> Result<Self> {
+        let dt_s = kd
+            .dt_s()
+            .ok_or_else(|| ControlError::TimeBase("runtime controllers need a discrete system".into()))?;
+        let p = kd.noutputs();
+        if lo.len() != p || hi.len() != p {
+            return Err(ControlError::Dimension(format!("{p} outputs but {} / {} limits", lo.len(), hi.len())));
+        }
+        if lo.iter().zip(hi).any(|(a, b)| !(a.is_finite() && b.is_finite() && a <= b)) {
+            return Err(ControlError::InvalidArgument(format!("invalid output limits {lo:?} .. {hi:?}")));
+        }
+        let k = kd.balanced();
+        let n = k.nstates();
+        let r = DMatrix::from_diagonal(&DVector::from_iterator(
+            p,
+            (0..p).map(|i| ANTIWINDUP_R * (k.c.row(i).norm_squared() + f64::MIN_POSITIVE.sqrt())),
+        ));
+        let l = if n == 0 {
+            DMatrix::zeros(0, p)
+        } else {
+            // Filter DARE (dual of the control one): X = A X A' - ... + Q.
+            let x = dare(&k.a.transpose(), &k.c.transpose(), &DMatrix::identity(n, n), &r)?;
+            let s = &r + &k.c * &x * k.c.transpose();
+            let rhs = &k.c * &x * k.a.transpose();
+            s.lu()
+                .solve(&rhs)
+                .ok_or_else(|| ControlError::Singular("anti-windup gain".into()))?
+                .transpose()
+        };
+        Ok(Self {
+            a_aw: &k.a - &l * &k.c,
+            b_aw: &k.b - &l * &k.d,
+            l,
+            c: k.c.clone(),
+            d: k.d.clone(),
+            lo: DVector::from_column_slice(lo),
+            hi: DVector::from_column_slice(hi),
+            x: DVector::zeros(n),
+            xn: DVector::zeros(n),
+            e: DVector::zeros(k.ninputs()),
+            u: DVector::zeros(p),
+            dt_s,
+        })
+    }
+
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+    pub fn ninputs(&self) -> usize {
+        self.e.len()
+    }
+    pub fn reset(&mut self) {
+        self.x.fill(0.0);
+    }
+    pub fn state(&self) -> &DVector<f64> {
+        &self.x
+    }
+    /// Spectral radius of A - L C (< 1 by construction).
+    pub fn observer_matrix(&self) -> &DMatrix<f64> {
+        &self.a_aw
+    }
+
+    /// One sample: returns the saturated command. Non-finite errors leave the
+    /// state untouched and return the command of a zero error.
+    pub fn step(&mut self, e: &[f64]) -> &[f64] {
+        let finite = e.len() == self.e.len() && e.iter().all(|v| v.is_finite());
+        if finite {
+            self.e.copy_from_slice(e);
+        } else {
+            self.e.fill(0.0);
+        }
+        self.u.gemv(1.0, &self.c, &self.x, 0.0);
+        self.u.gemv(1.0, &self.d, &self.e, 1.0);
+        for i in 0..self.u.len() {
+            self.u[i] = self.u[i].clamp(self.lo[i], self.hi[i]);
+        }
+        if finite {
+            self.xn.gemv(1.0, &self.a_aw, &self.x, 0.0);
+            self.xn.gemv(1.0, &self.b_aw, &self.e, 1.0);
+            self.xn.gemv(1.0, &self.l, &self.u, 1.0);
+            std::mem::swap(&mut self.x, &mut self.xn);
+        }
+        self.u.as_slice()
+    }
+}
+
+/// The turtle's H-infinity controller: two SISO channels at 100 Hz.
+/// Inputs: e_v = -distance (y = l), e_omega = heading error (y = theta is
+/// heading minus bearing, theta' = omega). Physical limits v in [0, 10] m/s,
+/// omega in [-20, 20] rad/s; outputs normalised with `turtle_actions`.
+#[derive(Debug, Clone)]
+pub struct HinfTurtle {
+    v: SaturatedController,
+    omega: SaturatedController,
+}
+
+impl HinfTurtle {
+    pub fn new(d: &PaperDesigns) -> Result<Self> {
+        Ok(Self {
+            v: SaturatedController::new(&d.turtle_v.kd, &[0.0], &[turtle_actions::V_MAX_MPS])?,
+            omega: SaturatedController::new(
+                &d.turtle_omega.kd,
+                &[-turtle_actions::OMEGA_MAX_RAD_S],
+                &[turtle_actions::OMEGA_MAX_RAD_S],
+            )?,
+        })
+    }
+
+    /// Physical commands (v m/s, omega rad/s) for the raw errors.
+    pub fn physical_command(&mut self, errors: &[f64]) -> (f64, f64) {
+        assert!(errors.len() >= turtle_errors::LEN, "turtle error vector needs {} entries", turtle_errors::LEN);
+        let v = self.v.step(&[-errors[turtle_errors::DISTANCE_M]])[0];
+        let w = self.omega.step(&[errors[turtle_errors::HEADING_ERROR_RAD]])[0];
+        (v, w)
+    }
+}
+
+impl BaseController for HinfTurtle {
+    fn name(&self) -> &str {
+        "hinf"
+    }
+    fn reset(&mut self) {
+        self.v.reset();
+        self.omega.reset();
+    }
+    fn command(&mut self, errors: &[f64]) -> Vec<f64> {
+        let (v, w) = self.physical_command(errors);
+        vec![
+            turtle_actions::v_to_normalised(v).clamp(-1.0, 1.0),
+            turtle_actions::omega_to_normalised(w).clamp(-1.0, 1.0),
+        ]
+    }
+}
+
+/// Altitude mode of the blimp controller.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AltitudeMode {
+    Ascend,
+    Descend,
+}
+
+/// Trim and clamp of one altitude mode, per command channel
+/// (rudder, elevator, servo, thrust) as in facts §3.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModeTrim {
+    pub trim: [f64; 4],
+    pub lo: [f64; 4],
+    pub hi: [f64; 4],
+}
+
+pub const ASCEND_TRIM: ModeTrim =
+    ModeTrim { trim: [0.0, 0.0, -1.0, 0.5], lo: [-1.0, -1.0, -1.0, 0.4], hi: [1.0, 1.0, -0.5, 0.6] };
+pub const DESCEND_TRIM: ModeTrim =
+    ModeTrim { trim: [0.0, 0.0, 1.0, -0.5], lo: [-1.0, -1.0, 0.5, -0.6], hi: [1.0, 1.0, 1.0, -0.4] };
+
+/// The blimp's H-infinity controller at 10 Hz: the yaw loop, and the
+/// ascend/descend altitude-distance controllers switched at zero relative
+/// altitude (ascend when the waypoint is at or above the blimp). Each
+/// controller's output is a deviation from its mode's trim; the sum is
+/// clamped to the mode's range and the anti-windup sees the clamped value.
+/// The newly active altitude controller starts from a zero state at a mode
+/// switch (its trims differ in sign, so its old state is meaningless).
+#[derive(Debug, Clone)]
+pub struct HinfBlimp {
+    yaw: SaturatedController,
+    ascend: SaturatedController,
+    descend: SaturatedController,
+    mode: Option<AltitudeMode>,
+    yaw_sign: f64,
+}
+
+fn deviation_limits(t: &ModeTrim) -> ([f64; 3], [f64; 3]) {
+    let ch = [blimp_channels::ELEVATOR, blimp_channels::SERVO, blimp_channels::THRUST];
+    let lo = ch.map(|c| t.lo[c] - t.trim[c]);
+    let hi = ch.map(|c| t.hi[c] - t.trim[c]);
+    (lo, hi)
+}
+
+impl HinfBlimp {
+    pub fn new(d: &PaperDesigns) -> Result<Self> {
+        let (alo, ahi) = deviation_limits(&ASCEND_TRIM);
+        let (dlo, dhi) = deviation_limits(&DESCEND_TRIM);
+        Ok(Self {
+            yaw: SaturatedController::new(&d.yaw.kd, &[-1.0], &[1.0])?,
+            ascend: SaturatedController::new(&d.ascend.kd, &alo, &ahi)?,
+            descend: SaturatedController::new(&d.descend.kd, &dlo, &dhi)?,
+            mode: None,
+            yaw_sign: 1.0,
+        })
+    }
+
+    /// Adapts to a simulator whose positive rudder command gives a yaw rate
+    /// of sign `sign` (the paper's model: -1, the default). With +1 the yaw
+    /// error is negated before the controller, as in the original code.
+    pub fn with_yaw_rate_per_rudder_sign(mut self, sign: f64) -> Self {
+        self.yaw_sign = if sign > 0.0 { -1.0 } else { 1.0 };
+        self
+    }
+
+    pub fn mode(&self) -> Option<AltitudeMode> {
+        self.mode
+    }
+}
+
+impl BaseController for HinfBlimp {
+    fn name(&self) -> &str {
+        "hinf"
+    }
+    fn reset(&mut self) {
+        self.yaw.reset();
+        self.ascend.reset();
+        self.descend.reset();
+        self.mode = None;
+    }
+    fn command(&mut self, errors: &[f64]) -> Vec<f64> {
+        assert!(errors.len() >= blimp_errors::LEN, "blimp error vector needs {} entries", blimp_errors::LEN);
+        let dz = errors[blimp_errors::ALTITUDE_ERROR_M];
+        let mode = if dz.is_nan() {
+            self.mode.unwrap_or(AltitudeMode::Ascend)
+        } else if dz >= 0.0 {
+            AltitudeMode::Ascend
+        } else {
+            AltitudeMode::Descend
+        };
+        if self.mode != Some(mode) {
+            match mode {
+                AltitudeMode::Ascend => self.ascend.reset(),
+                AltitudeMode::Descend => self.descend.reset(),
+            }
+            self.mode = Some(mode);
+        }
+        let (ctrl, trim) = match mode {
+            AltitudeMode::Ascend => (&mut self.ascend, &ASCEND_TRIM),
+            AltitudeMode::Descend => (&mut self.descend, &DESCEND_TRIM),
+        };
+        let du = ctrl.step(&[-errors[blimp_errors::PLANAR_DISTANCE_M], dz]);
+        let mut out = trim.trim.to_vec();
+        out[blimp_channels::ELEVATOR] += du[0];
+        out[blimp_channels::SERVO] += du[1];
+        out[blimp_channels::THRUST] += du[2];
+        out[blimp_channels::RUDDER] = self.yaw.step(&[self.yaw_sign * errors[blimp_errors::YAW_ERROR_RAD]])[0];
+        for (c, v) in out.iter_mut().enumerate() {
+            *v = v.clamp(trim.lo[c], trim.hi[c]).clamp(-1.0, 1.0);
+        }
+        out
+    }
+}
