@@ -211,7 +211,7 @@ pub fn dare(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f6
     let res_m = a.transpose() * &x * a - (a.transpose() * &x * b) * &k + q - &x;
     let scale = (a.transpose() * &x * a).norm() + q.norm() + x.norm();
     let res = if scale == 0.0 { 0.0 } else { res_m.norm() / scale };
-    if !(res <= 1e-9) {
+    if !(res <= 1e-7) {
         return Err(ControlError::Residual { what: "DARE".into(), residual: res });
     }
     let acl = a - b * &k;

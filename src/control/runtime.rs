@@ -16,11 +16,22 @@ use super::{ControlError, Result};
 use crate::env::{blimp_channels, blimp_errors, turtle_actions, turtle_errors, BaseController};
 use nalgebra::{DMatrix, DVector};
 
-/// Anti-windup weight: the correction observer uses Q = I on the balanced
-/// controller state and R_ii = ANTIWINDUP_R * ||C_i||^2 per output (scale
-/// invariant). Small values make the controller output follow the
-/// saturated command closely while saturated.
+/// Anti-windup observer weight: Q = I on the balanced controller state and
+/// R_ii = ANTIWINDUP_R * ||C_i||^2 per output (invariant to output scaling).
 pub const ANTIWINDUP_R: f64 = 0.01;
+
+/// Optional prescribed decay rate of the anti-windup observer (rad/s):
+/// solving the Riccati equation for A / alpha, alpha = e^{-w dt}, forces
+/// spectral radius(A - L C) < alpha. Default 0 (plain Kalman gain), chosen by
+/// closed-loop simulation: the designs pair each slow W_S pole (1.4e-3,
+/// 8.8e-3 rad/s) with a zero near the shifted integrator, so the slow mode
+/// is a lag that lowers the gain under a persistent error rather than an
+/// integrator that winds up. Forcing it fast makes the observer store the
+/// saturation deficit in that slow mode, which then holds the command at the
+/// opposite limit (in simulation the turtle stalls at v = 0 about a metre
+/// short of its goal); the Kalman gain corrects mostly the fast modes and
+/// still bounds any true integrator (see the PI test).
+pub const ANTIWINDUP_RATE_RAD_S: f64 = 0.0;
 
 /// A discrete controller `x+ = A x + B e, u = C x + D e` with output limits,
 /// run in observer form
@@ -28,7 +39,7 @@ pub const ANTIWINDUP_R: f64 = 0.01;
 /// When nothing saturates this is exactly the linear controller; when a
 /// channel saturates, the state is driven by the command actually applied,
 /// so slow (near-integrator) modes do not wind up. L comes from a discrete
-/// Riccati equation, so A - L C is Schur stable.
+/// Riccati equation (see [`ANTIWINDUP_RATE_RAD_S`]), so A - L C is Schur stable.
 #[derive(Debug, Clone)]
 pub struct SaturatedController {
     a_aw: DMatrix<f64>,
@@ -47,6 +58,15 @@ pub struct SaturatedController {
 
 impl SaturatedController {
     pub fn new(kd: &StateSpace, lo: &[f64], hi: &[f64]) -> Result<Self> {
+        Self::with_antiwindup(kd, lo, hi, ANTIWINDUP_RATE_RAD_S, ANTIWINDUP_R)
+    }
+
+    /// As [`Self::new`] with an explicit observer decay rate (rad/s, >= 0)
+    /// and output weight.
+    pub fn with_antiwindup(kd: &StateSpace, lo: &[f64], hi: &[f64], rate_rad_s: f64, r_weight: f64) -> Result<Self> {
+        if !(rate_rad_s >= 0.0 && r_weight > 0.0) {
+            return Err(ControlError::InvalidArgument(format!("anti-windup rate {rate_rad_s}, weight {r_weight}")));
+        }
         let dt_s = kd
             .dt_s()
             .ok_or_else(|| ControlError::TimeBase("runtime controllers need a discrete system".into()))?;
@@ -61,19 +81,22 @@ impl SaturatedController {
         let n = k.nstates();
         let r = DMatrix::from_diagonal(&DVector::from_iterator(
             p,
-            (0..p).map(|i| ANTIWINDUP_R * (k.c.row(i).norm_squared() + f64::MIN_POSITIVE.sqrt())),
+            (0..p).map(|i| r_weight * (k.c.row(i).norm_squared() + f64::MIN_POSITIVE.sqrt())),
         ));
+        let alpha = (-rate_rad_s * dt_s).exp();
         let l = if n == 0 {
             DMatrix::zeros(0, p)
         } else {
-            // Filter DARE (dual of the control one): X = A X A' - ... + Q.
-            let x = dare(&k.a.transpose(), &k.c.transpose(), &DMatrix::identity(n, n), &r)?;
+            // Filter DARE (dual of the control one) for the pair (A/alpha, C).
+            let a_s = &k.a / alpha;
+            let x = dare(&a_s.transpose(), &k.c.transpose(), &DMatrix::identity(n, n), &r)?;
             let s = &r + &k.c * &x * k.c.transpose();
-            let rhs = &k.c * &x * k.a.transpose();
+            let rhs = &k.c * &x * a_s.transpose();
             s.lu()
                 .solve(&rhs)
                 .ok_or_else(|| ControlError::Singular("anti-windup gain".into()))?
                 .transpose()
+                * alpha
         };
         Ok(Self {
             a_aw: &k.a - &l * &k.c,
@@ -103,7 +126,7 @@ impl SaturatedController {
     pub fn state(&self) -> &DVector<f64> {
         &self.x
     }
-    /// Spectral radius of A - L C (< 1 by construction).
+    /// A - L C, the state matrix while saturated (Schur stable).
     pub fn observer_matrix(&self) -> &DMatrix<f64> {
         &self.a_aw
     }
