@@ -585,7 +585,7 @@ fn negligible_subdiagonal(h: &DMatrix<f64>, k: usize, b: usize, anorm: f64) -> b
         if k >= 2 {
             tst += h[(k - 1, k - 2)].abs();
         }
-        if k + 1 <= b {
+        if k < b {
             tst += h[(k + 1, k)].abs();
         }
     }

@@ -10,6 +10,9 @@
 //! Every fallible routine returns [`ControlError`]; no routine hands back a
 //! matrix containing NaN or infinity.
 
+// `!(x < tol)` is deliberate throughout: a NaN must fail every acceptance test.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod c2d;
 pub mod hinfsyn;
 pub mod lti;
