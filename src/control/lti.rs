@@ -726,7 +726,8 @@ pub(crate) fn block_diag(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
     m
 }
 
-/// Builds a matrix from rows of equal length (for tests and tables).
+/// Builds a matrix from rows of equal length (for constants and tests;
+/// panics on ragged rows, which is a programming error).
 pub fn mat(rows: &[&[f64]]) -> DMatrix<f64> {
     let r = rows.len();
     let c = if r == 0 { 0 } else { rows[0].len() };

@@ -131,8 +131,9 @@ impl SaturatedController {
         &self.a_aw
     }
 
-    /// One sample: returns the saturated command. Non-finite errors leave the
-    /// state untouched and return the command of a zero error.
+    /// One sample: returns the saturated command. Non-finite errors (or a
+    /// slice of the wrong length) leave the state untouched and return the
+    /// command of a zero error.
     pub fn step(&mut self, e: &[f64]) -> &[f64] {
         let finite = e.len() == self.e.len() && e.iter().all(|v| v.is_finite());
         if finite {
