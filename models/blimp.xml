@@ -142,7 +142,7 @@
       <geom name="tail_motor" type="cylinder" pos="-2.57 0 -0.83" zaxis="0 1 0" size="0.04 0.04" mass="0.127" material="gear"/>
 
       <site name="cb" pos="0 0 0"/>
-      <site name="hull_cp_front" pos="2.0 0 0"/>
+      <site name="hull_cp_front" pos="-2.0 0 0"/>
       <site name="hull_cp_rear" pos="-0.3 0 0"/>
       <!-- Aerodynamic surfaces: site x = chord (to the front), site z = the
            surface normal. -->

@@ -6,7 +6,8 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-const DEFAULT_MODEL: &str = "models/blimp.xml";
+use blimpsim::eval::controllers::{ControllerKind, EnvKind};
+use blimpsim::eval::fly::{FlyOptions, TrajectoryKind};
 
 #[derive(Parser)]
 #[command(name = "blimpsim", version, about = "Autonomous-blimp simulator on MuJoCo 2.2.2")]
@@ -19,18 +20,18 @@ struct Cli {
 enum Command {
     /// Print the MuJoCo version and a summary of a model.
     Info {
-        /// MJCF model file.
-        #[arg(long, default_value = DEFAULT_MODEL)]
-        model: PathBuf,
+        /// MJCF model file [default: the bundled models/blimp.xml].
+        #[arg(long)]
+        model: Option<PathBuf>,
         /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,
     },
     /// Run the blimp physics validation scenarios (exit 1 if any fails).
     PhysicsCheck {
-        /// MJCF model file.
-        #[arg(long, default_value = DEFAULT_MODEL)]
-        model: PathBuf,
+        /// MJCF model file [default: the bundled models/blimp.xml].
+        #[arg(long)]
+        model: Option<PathBuf>,
         /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,
@@ -38,11 +39,11 @@ enum Command {
         #[arg(long)]
         linearised: bool,
     },
-    /// Measure simulation speed (steps per second, real-time factor).
+    /// Measure speed: physics, environments, synthesis (best of rounds).
     Bench {
-        /// MJCF model file.
-        #[arg(long, default_value = DEFAULT_MODEL)]
-        model: PathBuf,
+        /// MJCF model file [default: the bundled models/blimp.xml].
+        #[arg(long)]
+        model: Option<PathBuf>,
         /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,
@@ -50,12 +51,64 @@ enum Command {
         #[arg(long, default_value_t = 5)]
         rounds: usize,
     },
+    /// Synthesise the paper's H-infinity controllers and print their
+    /// verification figures and the q-bound table.
+    Synth {
+        /// Print JSON instead of tables.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Fly one test episode (default: the coil with the H-infinity controller).
+    Fly(FlyArgs),
+}
+
+#[derive(clap::Args)]
+struct FlyArgs {
+    #[arg(long, value_enum, default_value = "blimp")]
+    env: EnvKind,
+    #[arg(long, value_enum, default_value = "hinf")]
+    controller: ControllerKind,
+    /// Trained policy (for hinf-ppo, pid-ppo, none).
+    #[arg(long)]
+    policy: Option<PathBuf>,
+    /// Constant mixing factor q in [0, 1] [default: 1 for a base controller alone].
+    #[arg(long)]
+    q: Option<f64>,
+    #[arg(long, value_enum, default_value = "coil")]
+    trajectory: TrajectoryKind,
+    /// Mean wind speed, m/s.
+    #[arg(long = "wind", default_value_t = 0.0)]
+    wind_mps: f64,
+    /// Direction the wind blows toward, degrees counter-clockwise from +x.
+    #[arg(long = "wind-dir", default_value_t = 0.0)]
+    wind_dir_deg: f64,
+    /// Turn off the Dryden turbulence around the mean wind.
+    #[arg(long)]
+    no_turbulence: bool,
+    /// Buoyancy level (1 = neutral; the paper tests 0.93 and 1.07).
+    #[arg(long, default_value_t = 1.0)]
+    buoyancy: f64,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+    /// Write the run to this MCAP file.
+    #[arg(long)]
+    log: Option<PathBuf>,
+    /// MJCF model file [default: the bundled models/blimp.xml].
+    #[arg(long)]
+    model: Option<PathBuf>,
+}
+
+fn model_path(model: Option<PathBuf>) -> PathBuf {
+    model.unwrap_or_else(blimpsim::physics::default_model_path)
 }
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Info { model, json } => {
-            let model = Model::from_xml_path(&model)?;
+            let model = Model::from_xml_path(model_path(model))?;
             let summary = blimpsim::info::summarize(&model);
             if json {
                 println!("{}", serde_json::to_string_pretty(&summary).context("serialising summary")?);
@@ -63,8 +116,49 @@ fn run(cli: Cli) -> Result<()> {
                 println!("{summary}");
             }
         }
-        Command::PhysicsCheck { model, json, linearised } => physics_check(&model, json, linearised)?,
-        Command::Bench { model, json, rounds } => bench(&model, json, rounds)?,
+        Command::PhysicsCheck { model, json, linearised } => physics_check(&model_path(model), json, linearised)?,
+        Command::Bench { model, json, rounds } => bench(&model_path(model), json, rounds)?,
+        Command::Synth { json } => synth(json)?,
+        Command::Fly(args) => fly(args)?,
+    }
+    Ok(())
+}
+
+fn synth(json: bool) -> Result<()> {
+    use std::io::Write;
+    let designs = blimpsim::control::synthesize_all().context("synthesising the H-infinity controllers")?;
+    let text = if json {
+        let report = blimpsim::control::paper::SynthReport::new(&designs);
+        serde_json::to_string_pretty(&report).context("serialising synthesis report")? + "\n"
+    } else {
+        designs.to_string()
+    };
+    std::io::stdout().lock().write_all(text.as_bytes()).context("writing to stdout")?;
+    Ok(())
+}
+
+fn fly(args: FlyArgs) -> Result<()> {
+    let opts = FlyOptions {
+        env: args.env,
+        controller: args.controller,
+        policy: args.policy,
+        q: args.q,
+        trajectory: args.trajectory,
+        wind_mps: args.wind_mps,
+        wind_dir_deg: args.wind_dir_deg,
+        turbulence: !args.no_turbulence,
+        buoyancy: args.buoyancy,
+        seed: args.seed,
+        model: model_path(args.model),
+    };
+    if args.log.is_some() {
+        anyhow::bail!("--log: MCAP logging is not wired into fly yet");
+    }
+    let report = blimpsim::eval::fly::fly(&opts, &mut |_| {})?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report).context("serialising the report")?);
+    } else {
+        println!("{report}");
     }
     Ok(())
 }

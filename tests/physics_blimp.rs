@@ -164,7 +164,8 @@ fn rudder_sign() {
     assert!(s.angular_velocity_body_rad_s[2] > 0.05, "{:?}", s.angular_velocity_body_rad_s);
 }
 
-/// Positive elevator pitches the nose up in forward flight.
+/// Positive elevator pitches the nose down in forward flight (the paper's
+/// sign: dz/dt = -0.4 u_eta).
 #[test]
 fn elevator_sign() {
     let cruise = [0.0, 0.0, -1.0, 0.5];
@@ -174,8 +175,8 @@ fn elevator_sign() {
         hold(&mut b, cruise, 20.0);
         hold(&mut b, [0.0, eta, -1.0, 0.5], 10.0).pitch_rad
     };
-    let (up, level, down) = (pitch_with(1.0), pitch_with(0.0), pitch_with(-1.0));
-    assert!(up > level + 0.005 && level > down + 0.005, "{up} {level} {down}");
+    let (positive, level, negative) = (pitch_with(1.0), pitch_with(0.0), pitch_with(-1.0));
+    assert!(positive < level - 0.005 && level < negative - 0.005, "{positive} {level} {negative}");
 }
 
 /// The servo map: epsilon -1 thrusts forward, 0 up, +1 backward; the

@@ -81,15 +81,24 @@ impl BaseController for NoBase {
     }
 }
 
-/// The base controller of a run, synthesised now (H-infinity) or built
-/// from its gains (PID).
+/// The base controller of a run. H-infinity controllers are synthesised
+/// here, from the paper's plants and weights, every time (~20 ms).
 pub fn base_controller(env: EnvKind, kind: ControllerKind) -> Result<Box<dyn BaseController>, String> {
+    use crate::control::{HinfBlimp, HinfTurtle, PidBlimp, PidTurtle};
+    let synth = || crate::control::synthesize_all().map_err(|e| format!("H-infinity synthesis failed: {e}"));
     let channels = match env {
         EnvKind::Blimp => crate::env::blimp_channels::LEN,
-        EnvKind::Turtle => 2,
+        EnvKind::Turtle => crate::env::turtle_errors::LEN,
     };
-    match kind {
-        ControllerKind::None => Ok(Box::new(NoBase::new(channels))),
-        other => Err(format!("base controller '{}' is not available yet", other.as_str())),
-    }
+    Ok(match (env, kind) {
+        (_, ControllerKind::None) => Box::new(NoBase::new(channels)),
+        (EnvKind::Blimp, ControllerKind::Hinf | ControllerKind::HinfPpo) => {
+            Box::new(HinfBlimp::new(&synth()?).map_err(|e| e.to_string())?)
+        }
+        (EnvKind::Turtle, ControllerKind::Hinf | ControllerKind::HinfPpo) => {
+            Box::new(HinfTurtle::new(&synth()?).map_err(|e| e.to_string())?)
+        }
+        (EnvKind::Blimp, ControllerKind::Pid | ControllerKind::PidPpo) => Box::new(PidBlimp::new()),
+        (EnvKind::Turtle, ControllerKind::Pid | ControllerKind::PidPpo) => Box::new(PidTurtle),
+    })
 }

@@ -7,8 +7,10 @@
 //!   trailing edges to starboard) and the tail rotor to zeta; positive zeta
 //!   yaws the nose to starboard (negative yaw rate about z up), matching the
 //!   paper's yaw model d(theta)/dt = -20 u_zeta.
-//! - elevator eta: both elevator flaps to eta * flap_max (positive lifts the
-//!   trailing edges); positive eta pitches the nose up and climbs.
+//! - elevator eta: both elevator flaps to -eta * flap_max (positive lowers
+//!   the trailing edges); positive eta pitches the nose down and sinks in
+//!   forward flight, matching the sign of the paper's ascend/descend models
+//!   (dz/dt = -0.4 u_eta).
 //! - servo epsilon: stick tilt sigma = epsilon * stick_max, positive tilts
 //!   the thrust backward. A positive thrust then pushes along
 //!   (-sin sigma, 0, cos sigma): epsilon = -1 straight forward, -0.5 forward
@@ -73,7 +75,7 @@ fn speed_for(command: f64) -> f64 {
 impl ActuatorParams {
     pub fn targets(&self, command: [f64; 4]) -> Targets {
         let rudder = command[RUDDER] * self.flap_max_rad;
-        let elevator = command[ELEVATOR] * self.flap_max_rad;
+        let elevator = -command[ELEVATOR] * self.flap_max_rad;
         let main = speed_for(command[THRUST]);
         Targets {
             flap_rad: [rudder, rudder, elevator, elevator],
