@@ -4,3 +4,4 @@
 pub mod env;
 pub mod mujoco;
 pub mod info;
+pub mod log;

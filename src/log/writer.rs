@@ -1,0 +1,423 @@
+//! [`RunLogWriter`]: streams a run into an MCAP file.
+
+use super::messages::{self, FrameTransform, PathTrace, Quaternion, Time, Vector3};
+use super::schema::{self, CHANNELS, MESSAGE_ENCODING, SCHEMA_ENCODING};
+use super::types::{EnvKind, EventKind, EventRecord, RunMetadata, StepRecord};
+use super::{LogError, FORMAT_KEY, FORMAT_VERSION, METADATA_NAME, PROFILE};
+use mcap::records::{MessageHeader, Metadata};
+use serde::Serialize;
+use std::borrow::Cow;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+/// How the writer chunks, compresses and thins the scene.
+#[derive(Debug, Clone)]
+pub struct LogOptions {
+    /// Complete the current chunk and flush it to the OS whenever simulated
+    /// time crosses a multiple of this period, s. A killed run loses at most
+    /// this much simulated time. Default 1 s (10 blimp steps, 100 turtle steps).
+    pub flush_period_s: f64,
+    /// Also flush once this many uncompressed bytes are pending, so a chunk
+    /// stays bounded whatever the step rate. Default 1 MiB.
+    pub flush_bytes: usize,
+    /// Publish `/scene` whenever simulated time crosses a multiple of this
+    /// period, s, and whenever the waypoints, the active waypoint or the
+    /// visited set change. Default 1 s: the scene is the heaviest message
+    /// (about 10 kB) and changes slowly.
+    pub scene_period_s: f64,
+    /// zstd level; 0 means zstd's default (3). Default 1: the logs compress
+    /// well at level 1 and the writer runs in the simulation loop.
+    pub zstd_level: u32,
+    /// Thinning of the flown path in `/scene` (see `messages::PathTrace`):
+    /// initial spacing, m (None: 1 m for the blimp, 0.05 m for the turtle).
+    pub path_spacing_m: Option<f64>,
+    /// Most points kept in the flown path. Default 256.
+    pub path_max_points: usize,
+}
+
+impl Default for LogOptions {
+    fn default() -> Self {
+        LogOptions {
+            flush_period_s: 1.0,
+            flush_bytes: 1 << 20,
+            scene_period_s: 1.0,
+            zstd_level: 1,
+            path_spacing_m: None,
+            path_max_points: 256,
+        }
+    }
+}
+
+struct ChannelIds {
+    by_topic: BTreeMap<&'static str, u16>,
+}
+
+impl ChannelIds {
+    fn get(&self, topic: &str) -> u16 {
+        // Every topic in CHANNELS is registered in create(); the writer only
+        // uses topics from that table.
+        self.by_topic[topic]
+    }
+}
+
+/// Writes one run. Call [`RunLogWriter::write_step`] once per control step and
+/// [`RunLogWriter::write_event`] for events, then [`RunLogWriter::finish`].
+///
+/// Chunks only ever close between steps, so a chunk holds whole steps (and
+/// the events written before the next step). Dropping the writer without
+/// `finish` still completes the file (the mcap writer finishes on drop);
+/// only a killed process leaves a truncated file.
+pub struct RunLogWriter {
+    out: Option<mcap::Writer<BufWriter<File>>>,
+    path: PathBuf,
+    options: LogOptions,
+    ids: ChannelIds,
+    buf: Vec<u8>,
+    env: EnvKind,
+    vehicle_frame: &'static str,
+    last_step: Option<u64>,
+    last_time_s: f64,
+    next_flush_time_s: f64,
+    bytes_pending: usize,
+    waypoints: Option<Vec<[f64; 3]>>,
+    visited: Vec<bool>,
+    last_active: Option<usize>,
+    scene_dirty: bool,
+    next_scene_time_s: f64,
+    trace: PathTrace,
+    steps_written: u64,
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> LogError + '_ {
+    move |source| LogError::Io { path: path.to_path_buf(), source }
+}
+
+fn check_finite(step: u64, channel: &'static str, field: &str, values: &[f64]) -> Result<(), LogError> {
+    for (i, v) in values.iter().enumerate() {
+        if !v.is_finite() {
+            let field = if values.len() > 1 { format!("{field}[{i}]") } else { field.to_string() };
+            return Err(LogError::NonFinite { step, channel, field, value: *v });
+        }
+    }
+    Ok(())
+}
+
+fn check_step(s: &StepRecord) -> Result<(), LogError> {
+    let k = s.step;
+    check_finite(k, schema::STATE, "time_s", &[s.time_s])?;
+    check_finite(k, schema::TF, "position_m", &s.position_m)?;
+    check_finite(k, schema::TF, "quat_wxyz", &s.quat_wxyz)?;
+    check_finite(k, schema::STATE, "linear_velocity_mps", &s.linear_velocity_mps)?;
+    check_finite(k, schema::STATE, "angular_velocity_rad_s", &s.angular_velocity_rad_s)?;
+    check_finite(k, schema::STATE, "active_waypoint_m", &s.active_waypoint_m)?;
+    check_finite(k, schema::STATE, "distance_to_waypoint_m", &[s.distance_to_waypoint_m])?;
+    check_finite(k, schema::OBSERVATION, "values", &s.observation)?;
+    check_finite(k, schema::ACTION, "values", &s.action)?;
+    check_finite(k, schema::BASE_COMMAND, "values", &s.base_command)?;
+    check_finite(k, schema::Q, "q", &[s.q])?;
+    check_finite(k, schema::MIXED, "values", &s.mixed)?;
+    let r = &s.reward;
+    check_finite(k, schema::REWARD, "success", &[r.success])?;
+    check_finite(k, schema::REWARD, "track", &[r.track])?;
+    check_finite(k, schema::REWARD, "penalty", &[r.penalty])?;
+    check_finite(k, schema::REWARD, "total", &[r.total])?;
+    check_finite(k, schema::WIND, "wind_world_mps", &s.wind_world_mps)?;
+    if let Some(b) = s.buoyancy_level {
+        check_finite(k, schema::BUOYANCY, "level", &[b])?;
+    }
+    for (i, w) in s.waypoints_m.iter().enumerate() {
+        check_finite(k, schema::WAYPOINTS, &format!("waypoints_m[{i}]"), w)?;
+    }
+    Ok(())
+}
+
+impl RunLogWriter {
+    /// Creates (or truncates) `path` and writes the metadata record and the
+    /// channel definitions, flushed, so even a run killed before its first
+    /// step leaves a readable log.
+    pub fn create(path: impl AsRef<Path>, metadata: &RunMetadata) -> Result<Self, LogError> {
+        Self::create_with_options(path, metadata, LogOptions::default())
+    }
+
+    pub fn create_with_options(
+        path: impl AsRef<Path>,
+        metadata: &RunMetadata,
+        options: LogOptions,
+    ) -> Result<Self, LogError> {
+        let path = path.as_ref().to_path_buf();
+        for (name, v) in [("flush_period_s", options.flush_period_s), ("scene_period_s", options.scene_period_s)] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(LogError::BadOptions(format!("{name} must be positive and finite, got {v}")));
+            }
+        }
+        let file = File::create(&path).map_err(io_err(&path))?;
+        let mcap_err = |source| LogError::Mcap { path: path.clone(), source };
+        let mut out = mcap::WriteOptions::new()
+            .profile(PROFILE)
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_level(options.zstd_level)
+            // One thread: chunks are small and several runs may log in parallel.
+            .compression_threads(0)
+            // Chunks close only at our flushes, which are at step boundaries.
+            .chunk_size(None)
+            .create(BufWriter::new(file))
+            .map_err(mcap_err)?;
+
+        out.write_metadata(&Metadata { name: METADATA_NAME.to_string(), metadata: metadata_map(metadata)? })
+            .map_err(mcap_err)?;
+
+        let mut by_topic = BTreeMap::new();
+        let no_meta = BTreeMap::new();
+        for spec in CHANNELS.iter() {
+            let schema_text = serde_json::to_vec(&(spec.schema)()).expect("schemas serialise");
+            let sid = out.add_schema(spec.schema_name, SCHEMA_ENCODING, &schema_text).map_err(mcap_err)?;
+            let cid = out.add_channel(sid, spec.topic, MESSAGE_ENCODING, &no_meta).map_err(mcap_err)?;
+            by_topic.insert(spec.topic, cid);
+        }
+        out.flush().map_err(mcap_err)?;
+
+        let env = metadata.env;
+        let spacing = options.path_spacing_m.unwrap_or(match env {
+            EnvKind::Blimp => 1.0,
+            EnvKind::Turtle => 0.05,
+        });
+        Ok(RunLogWriter {
+            out: Some(out),
+            path,
+            trace: PathTrace::new(spacing, options.path_max_points),
+            options,
+            ids: ChannelIds { by_topic },
+            buf: Vec::with_capacity(4096),
+            env,
+            vehicle_frame: env.as_str(),
+            last_step: None,
+            last_time_s: 0.0,
+            next_flush_time_s: 0.0,
+            bytes_pending: 0,
+            waypoints: None,
+            visited: Vec::new(),
+            last_active: None,
+            scene_dirty: true,
+            next_scene_time_s: 0.0,
+            steps_written: 0,
+        })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Steps written so far.
+    pub fn steps_written(&self) -> u64 {
+        self.steps_written
+    }
+
+    fn mcap_err(&self) -> impl FnOnce(mcap::McapError) -> LogError + '_ {
+        move |source| LogError::Mcap { path: self.path.clone(), source }
+    }
+
+    fn emit<T: Serialize>(&mut self, topic: &'static str, step: u64, time_ns: u64, msg: &T) -> Result<(), LogError> {
+        self.buf.clear();
+        serde_json::to_writer(&mut self.buf, msg).map_err(|e| LogError::Encode { channel: topic, detail: e.to_string() })?;
+        let header = MessageHeader {
+            channel_id: self.ids.get(topic),
+            sequence: step as u32,
+            log_time: time_ns,
+            publish_time: time_ns,
+        };
+        self.bytes_pending += self.buf.len();
+        let path = &self.path;
+        let out = self.out.as_mut().ok_or(LogError::Finished)?;
+        out.write_to_known_channel(&header, &self.buf)
+            .map_err(|source| LogError::Mcap { path: path.clone(), source })
+    }
+
+    /// Completes the open chunk and hands it to the OS.
+    pub fn flush(&mut self) -> Result<(), LogError> {
+        let path = self.path.clone();
+        let out = self.out.as_mut().ok_or(LogError::Finished)?;
+        out.flush().map_err(|source| LogError::Mcap { path, source })?;
+        self.bytes_pending = 0;
+        Ok(())
+    }
+
+    /// Logs one control step. Rejects non-finite values (JSON cannot hold
+    /// them), a step index that does not increase, and time that goes back.
+    pub fn write_step(&mut self, s: &StepRecord) -> Result<(), LogError> {
+        if self.out.is_none() {
+            return Err(LogError::Finished);
+        }
+        check_step(s)?;
+        if s.step > u32::MAX as u64 {
+            return Err(LogError::BadStep(format!("step index {} exceeds the MCAP sequence range", s.step)));
+        }
+        if let Some(last) = self.last_step {
+            if s.step <= last {
+                return Err(LogError::BadStep(format!("step {} written after step {last}", s.step)));
+            }
+            if s.time_s < self.last_time_s {
+                return Err(LogError::BadStep(format!(
+                    "time went back at step {}: {} s after {} s (time_s must be run time, not episode time)",
+                    s.step, s.time_s, self.last_time_s
+                )));
+            }
+        }
+        if s.time_s < 0.0 {
+            return Err(LogError::BadStep(format!("negative time {} s at step {}", s.time_s, s.step)));
+        }
+        if !s.waypoints_m.is_empty() && s.active_waypoint >= s.waypoints_m.len() {
+            return Err(LogError::BadStep(format!(
+                "active waypoint {} out of range at step {} ({} waypoints)",
+                s.active_waypoint,
+                s.step,
+                s.waypoints_m.len()
+            )));
+        }
+
+        // Flush before this step so chunks end on step boundaries.
+        if self.last_step.is_some()
+            && (s.time_s >= self.next_flush_time_s || self.bytes_pending >= self.options.flush_bytes)
+        {
+            self.flush()?;
+        }
+        if s.time_s >= self.next_flush_time_s {
+            let p = self.options.flush_period_s;
+            self.next_flush_time_s = ((s.time_s / p).floor() + 1.0) * p;
+        }
+
+        let k = s.step;
+        let t = s.time_s;
+        let ns = messages::seconds_to_nanos(t);
+        let stamp = Time::from_nanos(ns);
+
+        self.emit(
+            schema::TF,
+            k,
+            ns,
+            &FrameTransform {
+                timestamp: stamp,
+                parent_frame_id: Cow::Borrowed("world"),
+                child_frame_id: Cow::Borrowed(self.vehicle_frame),
+                translation: Vector3::from(s.position_m),
+                rotation: Quaternion::from_wxyz(s.quat_wxyz),
+            },
+        )?;
+        self.emit(
+            schema::STATE,
+            k,
+            ns,
+            &messages::VehicleState {
+                step: k,
+                time_s: t,
+                linear_velocity_mps: s.linear_velocity_mps,
+                angular_velocity_rad_s: s.angular_velocity_rad_s,
+                active_waypoint: s.active_waypoint,
+                active_waypoint_m: s.active_waypoint_m,
+                distance_to_waypoint_m: s.distance_to_waypoint_m,
+            },
+        )?;
+        for (topic, values) in [
+            (schema::OBSERVATION, &s.observation),
+            (schema::ACTION, &s.action),
+            (schema::BASE_COMMAND, &s.base_command),
+        ] {
+            self.emit(topic, k, ns, &messages::VectorMsg { step: k, time_s: t, values: Cow::Borrowed(values) })?;
+        }
+        self.emit(schema::Q, k, ns, &messages::QMsg { step: k, time_s: t, q: s.q })?;
+        self.emit(schema::MIXED, k, ns, &messages::VectorMsg { step: k, time_s: t, values: Cow::Borrowed(&s.mixed) })?;
+        let r = s.reward;
+        self.emit(
+            schema::REWARD,
+            k,
+            ns,
+            &messages::RewardMsg { step: k, time_s: t, success: r.success, track: r.track, penalty: r.penalty, total: r.total },
+        )?;
+        self.emit(schema::WIND, k, ns, &messages::WindMsg { step: k, time_s: t, wind_world_mps: s.wind_world_mps })?;
+        if let Some(level) = s.buoyancy_level {
+            self.emit(schema::BUOYANCY, k, ns, &messages::BuoyancyMsg { step: k, time_s: t, level })?;
+        }
+        if self.waypoints.as_deref() != Some(&s.waypoints_m[..]) {
+            self.emit(
+                schema::WAYPOINTS,
+                k,
+                ns,
+                &messages::WaypointsMsg { step: k, time_s: t, waypoints_m: Cow::Borrowed(&s.waypoints_m) },
+            )?;
+            self.waypoints = Some(s.waypoints_m.clone());
+            self.visited = vec![false; s.waypoints_m.len()];
+            self.scene_dirty = true;
+        }
+        if self.last_active != Some(s.active_waypoint) {
+            self.last_active = Some(s.active_waypoint);
+            self.scene_dirty = true;
+        }
+
+        self.trace.push(s.position_m);
+        if self.scene_dirty || t >= self.next_scene_time_s {
+            let scene = messages::build_scene(
+                self.env,
+                self.vehicle_frame,
+                stamp,
+                &s.waypoints_m,
+                &self.visited,
+                s.active_waypoint,
+                &self.trace,
+                s.position_m,
+            );
+            self.emit(schema::SCENE, k, ns, &scene)?;
+            self.scene_dirty = false;
+            let p = self.options.scene_period_s;
+            self.next_scene_time_s = ((t / p).floor() + 1.0) * p;
+        }
+
+        self.last_step = Some(k);
+        self.last_time_s = t;
+        self.steps_written += 1;
+        Ok(())
+    }
+
+    /// Logs an event. Events of a step belong before the next `write_step`.
+    pub fn write_event(&mut self, e: &EventRecord) -> Result<(), LogError> {
+        check_finite(e.step, schema::EVENTS, "time_s", &[e.time_s])?;
+        if e.time_s < 0.0 {
+            return Err(LogError::BadStep(format!("negative event time {} s at step {}", e.time_s, e.step)));
+        }
+        if e.step > u32::MAX as u64 {
+            return Err(LogError::BadStep(format!("event step {} exceeds the MCAP sequence range", e.step)));
+        }
+        if let EventKind::WaypointHit { index, .. } = e.kind {
+            if let Some(v) = self.visited.get_mut(index) {
+                *v = true;
+            }
+            self.scene_dirty = true;
+        }
+        let ns = messages::seconds_to_nanos(e.time_s);
+        self.emit(schema::EVENTS, e.step, ns, e)
+    }
+
+    /// Writes the summary section and footer and closes the file.
+    pub fn finish(mut self) -> Result<PathBuf, LogError> {
+        let mut out = self.out.take().ok_or(LogError::Finished)?;
+        out.finish().map_err(self.mcap_err())?;
+        out.into_inner().flush().map_err(io_err(&self.path))?;
+        Ok(self.path.clone())
+    }
+}
+
+/// The metadata record's map: a format marker plus every top-level field of
+/// [`RunMetadata`] as JSON text, so Foxglove's metadata panel shows them one
+/// per row.
+pub(crate) fn metadata_map(m: &RunMetadata) -> Result<BTreeMap<String, String>, LogError> {
+    let value = serde_json::to_value(m).map_err(|e| LogError::Encode { channel: "metadata", detail: e.to_string() })?;
+    let serde_json::Value::Object(fields) = value else {
+        unreachable!("RunMetadata serialises to an object")
+    };
+    let mut map = BTreeMap::new();
+    map.insert(FORMAT_KEY.to_string(), FORMAT_VERSION.to_string());
+    for (k, v) in fields {
+        map.insert(k, v.to_string());
+    }
+    Ok(map)
+}
