@@ -11,7 +11,23 @@ PACKAGES=(
   clang              # bindgen finds the compiler's builtin headers through it
   pkg-config
   zstd
+  python3-venv       # project-local venv for test tools (below)
 )
+
+# The log tests read logs back with an independent MCAP reader, the Python
+# `mcap` package (pinned), kept in a project-local venv at .venv.
+python_tools() {
+  local root venv
+  root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+  venv="$root/.venv"
+  if "$venv/bin/python" -c 'import mcap, zstandard; assert mcap.__version__ == "1.6.0"' 2>/dev/null; then
+    echo "setup: python test tools already in $venv"
+    return 0
+  fi
+  echo "setup: installing python test tools (mcap 1.6.0) into $venv"
+  python3 -m venv "$venv"
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check "mcap==1.6.0" "zstandard==0.26.0" "lz4==4.4.5"
+}
 
 missing=()
 for p in "${PACKAGES[@]}"; do
@@ -22,6 +38,7 @@ done
 
 if [ ${#missing[@]} -eq 0 ]; then
   echo "setup: all ${#PACKAGES[@]} system packages already installed"
+  python_tools
   exit 0
 fi
 
@@ -35,4 +52,5 @@ echo "setup: installing ${missing[*]}"
 export DEBIAN_FRONTEND=noninteractive
 apt-get update -qq
 apt-get install -y -qq --no-install-recommends "${missing[@]}"
+python_tools
 echo "setup: done"

@@ -80,10 +80,10 @@ fn run(cli: Cli) -> Result<()> {
         Command::LogSynthetic { out, seed, env, steps } => {
             let env = if env == "turtle" { blimpsim::log::EnvKind::Turtle } else { blimpsim::log::EnvKind::Blimp };
             let mut stdout = std::io::stdout();
-            blimpsim::log::synthetic::write_synthetic(&out, env, seed, steps, Default::default(), |n| {
+            // Progress (steps on disk) for the crash test; a closed pipe (parent gone) ends the run.
+            blimpsim::log::synthetic::write_synthetic(&out, env, seed, steps, Default::default(), 100, |n| {
                 use std::io::Write;
-                // Progress for the crash test; a closed pipe (parent gone) ends the run.
-                n % 100 != 0 || (writeln!(stdout, "steps {n}").is_ok() && stdout.flush().is_ok())
+                writeln!(stdout, "steps {n}").is_ok() && stdout.flush().is_ok()
             })?;
         }
     }

@@ -7,7 +7,7 @@ use blimpsim::log::*;
 use std::path::PathBuf;
 
 fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("blimpsim-log-tests-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("blimpsim-log-tests");
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(name)
 }
@@ -33,7 +33,7 @@ fn synthetic_runs_round_trip_exactly() {
         let expected = synthetic_log(env, seed, steps);
         assert!(expected.events.len() > 3, "the run should have events to round-trip");
         let path = tmp(&format!("rt-{}.mcap", env.as_str()));
-        write_synthetic(&path, env, seed, Some(steps), LogOptions::default(), |_| true).unwrap();
+        write_synthetic(&path, env, seed, Some(steps), LogOptions::default(), 0, |_| true).unwrap();
         let got = read_log(&path).unwrap();
         assert!(!got.truncated);
         assert_eq!(got.metadata, expected.metadata);
@@ -48,14 +48,14 @@ fn odd_step(k: u64, waypoints: Vec<[f64; 3]>, buoyancy: Option<f64>) -> StepReco
         time_s: k as f64 * 0.1 + 1e-9,
         position_m: [-0.0, 5e-324, 1.7976931348623157e308],
         quat_wxyz: [0.1 + 0.2, -1.0 / 3.0, std::f64::consts::PI, 2.2250738585072014e-308],
-        linear_velocity_mps: [1e-300, -1e300, 123456789.123456789],
+        linear_velocity_mps: [1e-300, -1e300, 123_456_789.123_456_79],
         angular_velocity_rad_s: [f64::EPSILON, -f64::EPSILON, 0.0],
         observation: (0..9).map(|i| (i as f64 + k as f64).sin() * 1e-7).collect(),
         action: vec![],
         base_command: vec![1.0, -1.0, 0.999999999999999, -0.0],
         q: 0.30000000000000004,
         mixed: vec![k as f64 / 7.0; 4],
-        reward: RewardTerms { success: 500.0, track: -1.0 / 7.0, penalty: -0.0, total: 498.857142857142857 },
+        reward: RewardTerms { success: 500.0, track: -1.0 / 7.0, penalty: -0.0, total: 498.857_142_857_142_83 },
         wind_world_mps: [0.5, -0.25, 1e-17],
         buoyancy_level: buoyancy,
         active_waypoint: (k as usize) % waypoints.len(),
@@ -291,7 +291,7 @@ fn rerun_synthetic(m: &RunMetadata) -> anyhow::Result<RunLog> {
 fn replay_verify_needs_a_rerun_and_reports_the_first_difference() {
     let path = tmp("verify.mcap");
     let steps = 600;
-    write_synthetic(&path, EnvKind::Blimp, 11, Some(steps), LogOptions::default(), |_| true).unwrap();
+    write_synthetic(&path, EnvKind::Blimp, 11, Some(steps), LogOptions::default(), 0, |_| true).unwrap();
 
     // No re-run wired in: a clear error, not a pass.
     match replay::run(&path, None, true, None) {
@@ -344,4 +344,56 @@ fn verify_refuses_a_changed_model_file() {
     std::fs::write(&model, "<mujoco model='changed'/>").unwrap();
     let err = replay::run(&path, None, true, Some(&rerun)).unwrap_err().to_string();
     assert!(err.contains("changed since the log was written"), "{err}");
+}
+
+#[test]
+fn background_and_inline_writers_produce_identical_files() {
+    let a = tmp("bg.mcap");
+    let b = tmp("inline.mcap");
+    write_synthetic(&a, EnvKind::Blimp, 13, Some(777), LogOptions::default(), 0, |_| true).unwrap();
+    let inline = LogOptions { background: false, ..LogOptions::default() };
+    write_synthetic(&b, EnvKind::Blimp, 13, Some(777), inline, 0, |_| true).unwrap();
+    let (x, y) = (std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    assert!(x.len() > 10_000);
+    assert!(x == y, "the background thread changed the file");
+}
+
+#[test]
+fn a_dropped_writer_still_completes_its_file() {
+    let log = synthetic_log(EnvKind::Turtle, 14, 345);
+    for background in [true, false] {
+        let path = tmp(&format!("dropped-{background}.mcap"));
+        {
+            let opts = LogOptions { background, ..LogOptions::default() };
+            let mut w = RunLogWriter::create_with_options(&path, &log.metadata, opts).unwrap();
+            let mut events = log.events.iter().peekable();
+            for s in &log.steps {
+                while let Some(e) = events.next_if(|e| e.step <= s.step) {
+                    w.write_event(e).unwrap();
+                }
+                w.write_step(s).unwrap();
+            }
+            // No finish(): dropped here, e.g. by an error path in the run loop.
+        }
+        let got = read_log(&path).unwrap();
+        assert!(!got.truncated, "background={background}");
+        assert_eq!(got, log);
+    }
+}
+
+#[test]
+fn unwritable_destinations_fail_at_create() {
+    let meta = RunMetadata::new(vec![], 1, EnvKind::Blimp, "pid");
+    let e = RunLogWriter::create(tmp("no-such-dir/x.mcap"), &meta).unwrap_err().to_string();
+    assert!(e.contains("no-such-dir"), "{e}");
+    // /dev/full accepts the open and fails the first flush.
+    if std::path::Path::new("/dev/full").exists() {
+        let e = RunLogWriter::create("/dev/full", &meta).unwrap_err().to_string();
+        assert!(e.contains("/dev/full"), "{e}");
+    }
+    let mut bad = meta.clone();
+    bad.wind_mean_mps = Some(f64::NAN);
+    assert!(RunLogWriter::create(tmp("nan-meta.mcap"), &bad).unwrap_err().to_string().contains("wind_mean_mps"));
+    let opts = LogOptions { flush_period_s: 0.0, ..LogOptions::default() };
+    assert!(RunLogWriter::create_with_options(tmp("opts.mcap"), &meta, opts).unwrap_err().to_string().contains("flush_period_s"));
 }

@@ -10,7 +10,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 
 fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("blimpsim-log-schema-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("blimpsim-log-schema");
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(name)
 }
@@ -47,7 +47,7 @@ fn every_message_validates_against_its_declared_schema() {
     let mut seen: BTreeMap<String, usize> = BTreeMap::new();
     for (env, seed, steps) in [(EnvKind::Blimp, 1, 1200), (EnvKind::Turtle, 2, 1200)] {
         let path = tmp(&format!("{}.mcap", env.as_str()));
-        write_synthetic(&path, env, seed, Some(steps), LogOptions::default(), |_| true).unwrap();
+        write_synthetic(&path, env, seed, Some(steps), LogOptions::default(), 0, |_| true).unwrap();
         let mut validators: BTreeMap<String, jsonschema::Validator> = BTreeMap::new();
         for (topic, name, schema_enc, schema, msg_enc, msg) in messages(&path) {
             assert_eq!(schema_enc, "jsonschema", "{topic}");
@@ -70,7 +70,7 @@ fn every_message_validates_against_its_declared_schema() {
 fn the_validator_rejects_broken_messages() {
     // Guards the test above against a validator (or schema) that accepts anything.
     let path = tmp("broken.mcap");
-    write_synthetic(&path, EnvKind::Blimp, 3, Some(30), LogOptions::default(), |_| true).unwrap();
+    write_synthetic(&path, EnvKind::Blimp, 3, Some(30), LogOptions::default(), 0, |_| true).unwrap();
     let msgs = messages(&path);
     let find = |t: &str| msgs.iter().find(|m| m.0 == t).unwrap().clone();
 
@@ -98,7 +98,7 @@ fn foxglove_messages_have_the_documented_fields() {
     // Field lists from Foxglove's schema reference (FrameTransform, SceneUpdate,
     // SceneEntity, SpherePrimitive, LinePrimitive, TextPrimitive, Pose, Color).
     let path = tmp("fields.mcap");
-    write_synthetic(&path, EnvKind::Blimp, 4, Some(300), LogOptions::default(), |_| true).unwrap();
+    write_synthetic(&path, EnvKind::Blimp, 4, Some(300), LogOptions::default(), 0, |_| true).unwrap();
     let msgs = messages(&path);
     let tf_msgs: Vec<&Value> = msgs.iter().filter(|m| m.0 == schema::TF).map(|m| &m.5).collect();
     assert_eq!(tf_msgs.len(), 300);
@@ -157,7 +157,7 @@ fn foxglove_messages_have_the_documented_fields() {
 #[test]
 fn metadata_record_holds_the_run_configuration() {
     let path = tmp("meta.mcap");
-    write_synthetic(&path, EnvKind::Blimp, 5, Some(10), LogOptions::default(), |_| true).unwrap();
+    write_synthetic(&path, EnvKind::Blimp, 5, Some(10), LogOptions::default(), 0, |_| true).unwrap();
     let bytes = std::fs::read(&path).unwrap();
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
     let idx: Vec<_> = summary.metadata_indexes.iter().filter(|i| i.name == METADATA_NAME).collect();

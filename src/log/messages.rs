@@ -316,6 +316,7 @@ impl PathTrace {
 /// Builds the scene: waypoints (active red, visited green, pending grey, with
 /// index labels), the flown path as a line strip ending at the vehicle, and
 /// an ellipsoid locked to the vehicle frame.
+#[allow(clippy::too_many_arguments)]
 pub fn build_scene(
     env: EnvKind,
     vehicle_frame: &'static str,

@@ -83,6 +83,10 @@ pub enum LogError {
     Encode { channel: &'static str, detail: String },
     #[error("the log writer is already finished")]
     Finished,
+    #[error("the log writer thread panicked")]
+    WriterPanicked,
+    #[error("bad run metadata: {0}")]
+    BadMetadataValue(String),
     #[error("{path} changed since the log was written (logged sha256 {logged}, now {now})")]
     FileChanged { path: String, logged: String, now: String },
 }

@@ -11,6 +11,8 @@ use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
 const MCAP_MAGIC: &[u8] = b"\x89MCAP0\r\n";
+/// Largest record or (decompressed) chunk the reader accepts.
+const MAX_RECORD_BYTES: usize = 64 << 20;
 
 /// The parts of one step, filled channel by channel.
 #[derive(Default)]
@@ -149,7 +151,7 @@ impl Collector {
         self.metadata = Some(parse_metadata(map));
     }
 
-    /// Handles one top-level record; chunks are opened and their records handled in turn.
+    /// Handles one record (the linear reader opens the chunks).
     fn record(&mut self, record: Record<'_>) -> Result<(), LogError> {
         match record {
             Record::Channel(c) => {
@@ -164,17 +166,6 @@ impl Collector {
             Record::Message { header, data } => self.message(header.channel_id, header.sequence, &data)?,
             Record::Metadata(m) => self.metadata(&m.name, &m.metadata),
             Record::Footer(_) => self.saw_footer = true,
-            Record::Chunk { header, data } => {
-                // Decode the whole chunk before using any of it, so a damaged
-                // chunk contributes nothing.
-                let mut inner = Vec::new();
-                for r in mcap::read::ChunkReader::new(header, &data).map_err(|e| LogError::Corrupt(e.to_string()))? {
-                    inner.push(r.map_err(|e| LogError::Corrupt(format!("damaged chunk: {e}")))?);
-                }
-                for r in inner {
-                    self.record(r)?;
-                }
-            }
             _ => {}
         }
         Ok(())
@@ -224,9 +215,12 @@ pub fn read_log_bytes(bytes: &[u8]) -> Result<RunLog, LogError> {
     let mut reader = LinearReader::new_with_options(
         LinearReaderOptions::default()
             .with_skip_end_magic(false)
-            .with_emit_chunks(true)
-            // A record longer than the file is a placeholder left by a killed writer.
-            .with_record_length_limit(bytes.len()),
+            // Decompress and check a whole chunk before yielding any of it,
+            // so a damaged or cut chunk contributes nothing.
+            .with_prevalidate_chunk_crcs(true)
+            // Bounds what a damaged length field can make the reader allocate;
+            // our chunks are about 1 MiB, and a killed writer leaves u64::MAX.
+            .with_record_length_limit(MAX_RECORD_BYTES),
     );
     let mut c = Collector {
         channels: HashMap::new(),
@@ -253,15 +247,7 @@ pub fn read_log_bytes(bytes: &[u8]) -> Result<RunLog, LogError> {
                         break;
                     }
                 };
-                match c.record(record) {
-                    Ok(()) => {}
-                    // A damaged chunk ends the readable part like a truncation.
-                    Err(LogError::Corrupt(_)) if c.metadata.is_some() => {
-                        stopped_early = true;
-                        break;
-                    }
-                    Err(e) => return Err(e),
-                }
+                c.record(record)?;
             }
             Err(_) => {
                 stopped_early = true;

@@ -101,9 +101,10 @@ fn mean_abs(steps: &[StepRecord], channel: usize, map: impl Fn(f64) -> f64) -> f
 
 /// The paper's energy penalty of the mixed commands, averaged over the steps.
 ///
-/// Blimp (robustness-test table): E = 0.15 mean|u_zeta| + 0.05 mean|u_eta|
-/// + 0.1 (1 - mean|u_epsilon|) + 0.7 mean|u_delta| on the normalised
-/// commands. Turtle: E = 0.25 mean|v| + 0.75 mean|omega| in physical units
+/// Blimp (robustness-test table), on the normalised commands:
+/// `E = 0.15 mean|u_zeta| + 0.05 mean|u_eta| + 0.1 (1 - mean|u_epsilon|) + 0.7 mean|u_delta|`.
+///
+/// Turtle: E = 0.25 mean|v| + 0.75 mean|omega| in physical units
 /// (m/s, rad/s), mapped from the normalised mixed command. The paper's tables
 /// list mean absolute values and their E agrees with those, so the bars are
 /// means of absolute values. None without steps.

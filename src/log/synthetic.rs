@@ -129,8 +129,8 @@ impl SyntheticRun {
         let step_len = (speed * self.dt_s).min(dist);
         let dir = if dist > 0.0 { [d[0] / dist, d[1] / dist, d[2] / dist] } else { [0.0; 3] };
         let vel = [dir[0] * speed + self.wind[0] * 0.1, dir[1] * speed + self.wind[1] * 0.1, dir[2] * speed];
-        for i in 0..3 {
-            self.pos[i] += dir[i] * step_len + self.wind[i] * 0.1 * self.dt_s;
+        for ((p, d), w) in self.pos.iter_mut().zip(dir).zip(self.wind) {
+            *p += d * step_len + w * 0.1 * self.dt_s;
         }
         let half = self.yaw / 2.0;
         let roll = noise * 0.1;
@@ -176,7 +176,7 @@ impl SyntheticRun {
                 EnvKind::Turtle => {
                     events.push(EventRecord { step: k, time_s: t, kind: EventKind::GoalReached });
                     self.waypoints = vec![[self.rng.random_range(0.0..11.1), self.rng.random_range(0.0..11.1), 0.0]];
-                    if self.hits % 7 == 0 {
+                    if self.hits.is_multiple_of(7) {
                         events.push(EventRecord { step: k, time_s: t, kind: EventKind::Failure { reason: "synthetic \"timeout\", with comma".into() } });
                     }
                 }
@@ -225,15 +225,17 @@ pub fn synthetic_log(env: EnvKind, seed: u64, steps: u64) -> RunLog {
 }
 
 /// Writes a synthetic run to `path`: `steps` steps, or until the process is
-/// killed when `steps` is None. `progress` is called after every step with
-/// the number of steps written; returning false stops the run early (the
-/// file is then finished normally).
+/// killed when `steps` is None. Every `progress_every` steps (0: never) the
+/// writer is flushed, so those steps are on disk, and `progress` is called
+/// with the number of steps written; returning false stops the run early
+/// (the file is then finished normally).
 pub fn write_synthetic(
     path: &Path,
     env: EnvKind,
     seed: u64,
     steps: Option<u64>,
     options: LogOptions,
+    progress_every: u64,
     mut progress: impl FnMut(u64) -> bool,
 ) -> Result<(), LogError> {
     let mut g = SyntheticRun::new(env, seed);
@@ -246,8 +248,11 @@ pub fn write_synthetic(
         }
         w.write_step(&s)?;
         n += 1;
-        if !progress(n) {
-            break;
+        if progress_every > 0 && n.is_multiple_of(progress_every) {
+            w.flush()?;
+            if !progress(n) {
+                break;
+            }
         }
     }
     w.finish()?;

@@ -11,6 +11,8 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
+use std::thread::JoinHandle;
 
 /// How the writer chunks, compresses and thins the scene.
 #[derive(Debug, Clone)]
@@ -35,7 +37,20 @@ pub struct LogOptions {
     pub path_spacing_m: Option<f64>,
     /// Most points kept in the flown path. Default 256.
     pub path_max_points: usize,
+    /// Encode, compress and write on a background thread, so the simulation
+    /// loop only validates, copies and hands the step over. Default true.
+    /// Steps are handed over in batches of `BATCH_STEPS` (waking a thread
+    /// per step costs more than encoding it); steps not yet written are lost
+    /// if the process is killed: at most `BATCH_STEPS * (QUEUE_BATCHES + 1)`,
+    /// on top of the open chunk. [`RunLogWriter::flush`] makes everything so
+    /// far durable.
+    pub background: bool,
 }
+
+/// Steps per batch handed to the background thread.
+pub const BATCH_STEPS: usize = 16;
+/// Batches queued for the background thread before `write_step` blocks.
+pub const QUEUE_BATCHES: usize = 16;
 
 impl Default for LogOptions {
     fn default() -> Self {
@@ -46,6 +61,7 @@ impl Default for LogOptions {
             zstd_level: 1,
             path_spacing_m: None,
             path_max_points: 256,
+            background: true,
         }
     }
 }
@@ -62,14 +78,8 @@ impl ChannelIds {
     }
 }
 
-/// Writes one run. Call [`RunLogWriter::write_step`] once per control step and
-/// [`RunLogWriter::write_event`] for events, then [`RunLogWriter::finish`].
-///
-/// Chunks only ever close between steps, so a chunk holds whole steps (and
-/// the events written before the next step). Dropping the writer without
-/// `finish` still completes the file (the mcap writer finishes on drop);
-/// only a killed process leaves a truncated file.
-pub struct RunLogWriter {
+/// The MCAP side of a writer: encodes validated steps and events.
+struct Encoder {
     out: Option<mcap::Writer<BufWriter<File>>>,
     path: PathBuf,
     options: LogOptions,
@@ -77,8 +87,7 @@ pub struct RunLogWriter {
     buf: Vec<u8>,
     env: EnvKind,
     vehicle_frame: &'static str,
-    last_step: Option<u64>,
-    last_time_s: f64,
+    has_steps: bool,
     next_flush_time_s: f64,
     bytes_pending: usize,
     waypoints: Option<Vec<[f64; 3]>>,
@@ -87,7 +96,6 @@ pub struct RunLogWriter {
     scene_dirty: bool,
     next_scene_time_s: f64,
     trace: PathTrace,
-    steps_written: u64,
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> LogError + '_ {
@@ -133,32 +141,18 @@ fn check_step(s: &StepRecord) -> Result<(), LogError> {
     Ok(())
 }
 
-impl RunLogWriter {
+impl Encoder {
     /// Creates (or truncates) `path` and writes the metadata record and the
     /// channel definitions, flushed, so even a run killed before its first
     /// step leaves a readable log.
-    pub fn create(path: impl AsRef<Path>, metadata: &RunMetadata) -> Result<Self, LogError> {
-        Self::create_with_options(path, metadata, LogOptions::default())
-    }
-
-    pub fn create_with_options(
-        path: impl AsRef<Path>,
-        metadata: &RunMetadata,
-        options: LogOptions,
-    ) -> Result<Self, LogError> {
-        let path = path.as_ref().to_path_buf();
-        for (name, v) in [("flush_period_s", options.flush_period_s), ("scene_period_s", options.scene_period_s)] {
-            if !(v > 0.0 && v.is_finite()) {
-                return Err(LogError::BadOptions(format!("{name} must be positive and finite, got {v}")));
-            }
-        }
+    fn create(path: PathBuf, metadata: &RunMetadata, options: LogOptions) -> Result<Self, LogError> {
         let file = File::create(&path).map_err(io_err(&path))?;
         let mcap_err = |source| LogError::Mcap { path: path.clone(), source };
         let mut out = mcap::WriteOptions::new()
             .profile(PROFILE)
             .compression(Some(mcap::Compression::Zstd))
             .compression_level(options.zstd_level)
-            // One thread: chunks are small and several runs may log in parallel.
+            // zstd's own worker threads wait at every flush; ours do not.
             .compression_threads(0)
             // Chunks close only at our flushes, which are at step boundaries.
             .chunk_size(None)
@@ -183,7 +177,7 @@ impl RunLogWriter {
             EnvKind::Blimp => 1.0,
             EnvKind::Turtle => 0.05,
         });
-        Ok(RunLogWriter {
+        Ok(Encoder {
             out: Some(out),
             path,
             trace: PathTrace::new(spacing, options.path_max_points),
@@ -192,8 +186,7 @@ impl RunLogWriter {
             buf: Vec::with_capacity(4096),
             env,
             vehicle_frame: env.as_str(),
-            last_step: None,
-            last_time_s: 0.0,
+            has_steps: false,
             next_flush_time_s: 0.0,
             bytes_pending: 0,
             waypoints: None,
@@ -201,21 +194,7 @@ impl RunLogWriter {
             last_active: None,
             scene_dirty: true,
             next_scene_time_s: 0.0,
-            steps_written: 0,
         })
-    }
-
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-
-    /// Steps written so far.
-    pub fn steps_written(&self) -> u64 {
-        self.steps_written
-    }
-
-    fn mcap_err(&self) -> impl FnOnce(mcap::McapError) -> LogError + '_ {
-        move |source| LogError::Mcap { path: self.path.clone(), source }
     }
 
     fn emit<T: Serialize>(&mut self, topic: &'static str, step: u64, time_ns: u64, msg: &T) -> Result<(), LogError> {
@@ -223,6 +202,7 @@ impl RunLogWriter {
         serde_json::to_writer(&mut self.buf, msg).map_err(|e| LogError::Encode { channel: topic, detail: e.to_string() })?;
         let header = MessageHeader {
             channel_id: self.ids.get(topic),
+            // Checked to fit by the validator.
             sequence: step as u32,
             log_time: time_ns,
             publish_time: time_ns,
@@ -235,7 +215,7 @@ impl RunLogWriter {
     }
 
     /// Completes the open chunk and hands it to the OS.
-    pub fn flush(&mut self) -> Result<(), LogError> {
+    fn flush(&mut self) -> Result<(), LogError> {
         let path = self.path.clone();
         let out = self.out.as_mut().ok_or(LogError::Finished)?;
         out.flush().map_err(|source| LogError::Mcap { path, source })?;
@@ -243,43 +223,10 @@ impl RunLogWriter {
         Ok(())
     }
 
-    /// Logs one control step. Rejects non-finite values (JSON cannot hold
-    /// them), a step index that does not increase, and time that goes back.
-    pub fn write_step(&mut self, s: &StepRecord) -> Result<(), LogError> {
-        if self.out.is_none() {
-            return Err(LogError::Finished);
-        }
-        check_step(s)?;
-        if s.step > u32::MAX as u64 {
-            return Err(LogError::BadStep(format!("step index {} exceeds the MCAP sequence range", s.step)));
-        }
-        if let Some(last) = self.last_step {
-            if s.step <= last {
-                return Err(LogError::BadStep(format!("step {} written after step {last}", s.step)));
-            }
-            if s.time_s < self.last_time_s {
-                return Err(LogError::BadStep(format!(
-                    "time went back at step {}: {} s after {} s (time_s must be run time, not episode time)",
-                    s.step, s.time_s, self.last_time_s
-                )));
-            }
-        }
-        if s.time_s < 0.0 {
-            return Err(LogError::BadStep(format!("negative time {} s at step {}", s.time_s, s.step)));
-        }
-        if !s.waypoints_m.is_empty() && s.active_waypoint >= s.waypoints_m.len() {
-            return Err(LogError::BadStep(format!(
-                "active waypoint {} out of range at step {} ({} waypoints)",
-                s.active_waypoint,
-                s.step,
-                s.waypoints_m.len()
-            )));
-        }
-
+    /// Encodes a step the validator accepted.
+    fn step(&mut self, s: &StepRecord) -> Result<(), LogError> {
         // Flush before this step so chunks end on step boundaries.
-        if self.last_step.is_some()
-            && (s.time_s >= self.next_flush_time_s || self.bytes_pending >= self.options.flush_bytes)
-        {
+        if self.has_steps && (s.time_s >= self.next_flush_time_s || self.bytes_pending >= self.options.flush_bytes) {
             self.flush()?;
         }
         if s.time_s >= self.next_flush_time_s {
@@ -371,9 +318,250 @@ impl RunLogWriter {
             let p = self.options.scene_period_s;
             self.next_scene_time_s = ((t / p).floor() + 1.0) * p;
         }
+        self.has_steps = true;
+        Ok(())
+    }
 
-        self.last_step = Some(k);
-        self.last_time_s = t;
+    fn event(&mut self, e: &EventRecord) -> Result<(), LogError> {
+        if let EventKind::WaypointHit { index, .. } = e.kind {
+            if let Some(v) = self.visited.get_mut(index) {
+                *v = true;
+            }
+            self.scene_dirty = true;
+        }
+        let ns = messages::seconds_to_nanos(e.time_s);
+        self.emit(schema::EVENTS, e.step, ns, e)
+    }
+
+    /// Writes the summary section and footer and closes the file.
+    fn finish(&mut self) -> Result<(), LogError> {
+        let mut out = self.out.take().ok_or(LogError::Finished)?;
+        out.finish().map_err(|source| LogError::Mcap { path: self.path.clone(), source })?;
+        out.into_inner().flush().map_err(io_err(&self.path))
+    }
+}
+
+enum Item {
+    Step(Box<StepRecord>),
+    Event(EventRecord),
+}
+
+enum Job {
+    Batch(Vec<Item>),
+    Flush(SyncSender<Result<(), LogError>>),
+}
+
+fn encode(enc: &mut Encoder, item: &Item) -> Result<(), LogError> {
+    match item {
+        Item::Step(s) => enc.step(s),
+        Item::Event(e) => enc.event(e),
+    }
+}
+
+fn work(mut enc: Encoder, jobs: Receiver<Job>) -> Result<(), LogError> {
+    // Disconnection (the writer finished or was dropped) ends the file.
+    for job in jobs {
+        match job {
+            Job::Batch(items) => {
+                for item in &items {
+                    encode(&mut enc, item)?;
+                }
+            }
+            Job::Flush(reply) => {
+                let r = enc.flush();
+                let failed = r.is_err();
+                let _ = reply.send(r);
+                if failed {
+                    return Err(LogError::Finished);
+                }
+            }
+        }
+    }
+    enc.finish()
+}
+
+enum Sink {
+    Inline(Box<Encoder>),
+    Background {
+        jobs: Option<SyncSender<Job>>,
+        thread: Option<JoinHandle<Result<(), LogError>>>,
+        batch: Vec<Item>,
+        batch_steps: usize,
+    },
+}
+
+/// Writes one run. Call [`RunLogWriter::write_step`] once per control step and
+/// [`RunLogWriter::write_event`] for events, then [`RunLogWriter::finish`].
+///
+/// Every step and event is checked on the caller's thread (non-finite
+/// values, step order, time going back) and rejected with an error naming
+/// the channel and field; encoding, compression and file I/O then run on a
+/// background thread (see [`LogOptions::background`]), whose I/O errors
+/// come back from the next call or from `finish`.
+///
+/// Chunks only ever close between steps, so a chunk holds whole steps (and
+/// the events written before the next step). Dropping the writer without
+/// `finish` still completes the file; only a killed process leaves a
+/// truncated one.
+pub struct RunLogWriter {
+    sink: Sink,
+    path: PathBuf,
+    last_step: Option<u64>,
+    last_time_s: f64,
+    steps_written: u64,
+}
+
+impl RunLogWriter {
+    /// Creates (or truncates) `path` and writes the metadata record and the
+    /// channel definitions, flushed, so even a run killed before its first
+    /// step leaves a readable log.
+    pub fn create(path: impl AsRef<Path>, metadata: &RunMetadata) -> Result<Self, LogError> {
+        Self::create_with_options(path, metadata, LogOptions::default())
+    }
+
+    pub fn create_with_options(
+        path: impl AsRef<Path>,
+        metadata: &RunMetadata,
+        options: LogOptions,
+    ) -> Result<Self, LogError> {
+        let path = path.as_ref().to_path_buf();
+        for (name, v) in [("flush_period_s", options.flush_period_s), ("scene_period_s", options.scene_period_s)] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(LogError::BadOptions(format!("{name} must be positive and finite, got {v}")));
+            }
+        }
+        check_metadata(metadata)?;
+        let background = options.background;
+        let enc = Encoder::create(path.clone(), metadata, options)?;
+        let sink = if background {
+            let (tx, rx) = sync_channel(QUEUE_BATCHES);
+            let thread = std::thread::Builder::new()
+                .name("blimpsim-log".into())
+                .spawn(move || work(enc, rx))
+                .map_err(io_err(&path))?;
+            Sink::Background { jobs: Some(tx), thread: Some(thread), batch: Vec::new(), batch_steps: 0 }
+        } else {
+            Sink::Inline(Box::new(enc))
+        };
+        Ok(RunLogWriter { sink, path, last_step: None, last_time_s: 0.0, steps_written: 0 })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Steps accepted so far.
+    pub fn steps_written(&self) -> u64 {
+        self.steps_written
+    }
+
+    /// The background thread's error after it stopped.
+    fn background_error(&mut self) -> LogError {
+        if let Sink::Background { jobs, thread, .. } = &mut self.sink {
+            jobs.take();
+            if let Some(t) = thread.take() {
+                return match t.join() {
+                    Ok(Err(e)) => e,
+                    Ok(Ok(())) => LogError::Finished,
+                    Err(_) => LogError::WriterPanicked,
+                };
+            }
+        }
+        LogError::Finished
+    }
+
+    fn send(&mut self, job: Job) -> Result<(), LogError> {
+        let sent = match &mut self.sink {
+            Sink::Background { jobs: Some(tx), .. } => tx.send(job).is_ok(),
+            _ => return Err(LogError::Finished),
+        };
+        if sent {
+            Ok(())
+        } else {
+            Err(self.background_error())
+        }
+    }
+
+    /// Hands the pending batch to the background thread.
+    fn send_batch(&mut self) -> Result<(), LogError> {
+        let items = match &mut self.sink {
+            Sink::Background { batch, batch_steps, .. } if !batch.is_empty() => {
+                *batch_steps = 0;
+                std::mem::take(batch)
+            }
+            _ => return Ok(()),
+        };
+        self.send(Job::Batch(items))
+    }
+
+    fn submit(&mut self, item: Item) -> Result<(), LogError> {
+        let full = match &mut self.sink {
+            Sink::Inline(enc) => return encode(enc, &item),
+            Sink::Background { jobs: None, .. } => return Err(LogError::Finished),
+            Sink::Background { batch, batch_steps, .. } => {
+                if matches!(item, Item::Step(_)) {
+                    *batch_steps += 1;
+                }
+                batch.push(item);
+                *batch_steps >= BATCH_STEPS
+            }
+        };
+        if full {
+            self.send_batch()?;
+        }
+        Ok(())
+    }
+
+    /// Completes the open chunk and hands it to the OS (in background mode,
+    /// after the thread has written everything submitted so far).
+    pub fn flush(&mut self) -> Result<(), LogError> {
+        if let Sink::Inline(enc) = &mut self.sink {
+            return enc.flush();
+        }
+        self.send_batch()?;
+        let (tx, rx) = sync_channel(1);
+        self.send(Job::Flush(tx))?;
+        match rx.recv() {
+            Ok(r) => r,
+            Err(_) => Err(self.background_error()),
+        }
+    }
+
+    /// Logs one control step. Rejects non-finite values (JSON cannot hold
+    /// them), a step index that does not increase, and time that goes back.
+    pub fn write_step(&mut self, s: &StepRecord) -> Result<(), LogError> {
+        check_step(s)?;
+        if s.step > u32::MAX as u64 {
+            return Err(LogError::BadStep(format!("step index {} exceeds the MCAP sequence range", s.step)));
+        }
+        if let Some(last) = self.last_step {
+            if s.step <= last {
+                return Err(LogError::BadStep(format!("step {} written after step {last}", s.step)));
+            }
+            if s.time_s < self.last_time_s {
+                return Err(LogError::BadStep(format!(
+                    "time went back at step {}: {} s after {} s (time_s must be run time, not episode time)",
+                    s.step, s.time_s, self.last_time_s
+                )));
+            }
+        }
+        if s.time_s < 0.0 {
+            return Err(LogError::BadStep(format!("negative time {} s at step {}", s.time_s, s.step)));
+        }
+        if s.waypoints_m.is_empty() {
+            return Err(LogError::BadStep(format!("step {} has no waypoints", s.step)));
+        }
+        if s.active_waypoint >= s.waypoints_m.len() {
+            return Err(LogError::BadStep(format!(
+                "active waypoint {} out of range at step {} ({} waypoints)",
+                s.active_waypoint,
+                s.step,
+                s.waypoints_m.len()
+            )));
+        }
+        self.submit(Item::Step(Box::new(s.clone())))?;
+        self.last_step = Some(s.step);
+        self.last_time_s = s.time_s;
         self.steps_written += 1;
         Ok(())
     }
@@ -387,23 +575,51 @@ impl RunLogWriter {
         if e.step > u32::MAX as u64 {
             return Err(LogError::BadStep(format!("event step {} exceeds the MCAP sequence range", e.step)));
         }
-        if let EventKind::WaypointHit { index, .. } = e.kind {
-            if let Some(v) = self.visited.get_mut(index) {
-                *v = true;
-            }
-            self.scene_dirty = true;
-        }
-        let ns = messages::seconds_to_nanos(e.time_s);
-        self.emit(schema::EVENTS, e.step, ns, e)
+        self.submit(Item::Event(e.clone()))
     }
 
-    /// Writes the summary section and footer and closes the file.
+    /// Writes the summary section and footer, closes the file and returns its path.
     pub fn finish(mut self) -> Result<PathBuf, LogError> {
-        let mut out = self.out.take().ok_or(LogError::Finished)?;
-        out.finish().map_err(self.mcap_err())?;
-        out.into_inner().flush().map_err(io_err(&self.path))?;
+        match &mut self.sink {
+            Sink::Inline(enc) => enc.finish()?,
+            Sink::Background { .. } => {
+                self.send_batch()?;
+                let Sink::Background { jobs, thread, .. } = &mut self.sink else { unreachable!() };
+                jobs.take();
+                match thread.take().map(|t| t.join()) {
+                    Some(Ok(r)) => r?,
+                    Some(Err(_)) => return Err(LogError::WriterPanicked),
+                    None => return Err(LogError::Finished),
+                }
+            }
+        }
         Ok(self.path.clone())
     }
+}
+
+impl Drop for RunLogWriter {
+    fn drop(&mut self) {
+        // Complete the file even without finish(); errors have nowhere to go.
+        let _ = self.send_batch();
+        if let Sink::Background { jobs, thread, .. } = &mut self.sink {
+            jobs.take();
+            if let Some(t) = thread.take() {
+                let _ = t.join();
+            }
+        }
+        // An inline encoder's mcap writer finishes the file when dropped.
+    }
+}
+
+fn check_metadata(m: &RunMetadata) -> Result<(), LogError> {
+    for (field, v) in [("wind_mean_mps", m.wind_mean_mps), ("buoyancy_level", m.buoyancy_level)] {
+        if let Some(x) = v {
+            if !x.is_finite() {
+                return Err(LogError::BadMetadataValue(format!("{field} is {x}")));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The metadata record's map: a format marker plus every top-level field of
@@ -420,4 +636,14 @@ pub(crate) fn metadata_map(m: &RunMetadata) -> Result<BTreeMap<String, String>, 
         map.insert(k, v.to_string());
     }
     Ok(map)
+}
+
+impl std::fmt::Debug for RunLogWriter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RunLogWriter")
+            .field("path", &self.path)
+            .field("background", &matches!(self.sink, Sink::Background { .. }))
+            .field("steps_written", &self.steps_written)
+            .finish()
+    }
 }
