@@ -48,8 +48,7 @@ fn odd_step(k: u64, waypoints: Vec<[f64; 3]>, buoyancy: Option<f64>) -> StepReco
         time_s: k as f64 * 0.1 + 1e-9,
         position_m: [-0.0, 5e-324, 1.7976931348623157e308],
         quat_wxyz: [0.1 + 0.2, -1.0 / 3.0, std::f64::consts::PI, 2.2250738585072014e-308],
-        linear_velocity_mps: [1e-300, -1e300, 123_456_789.123_456_79],
-        angular_velocity_rad_s: [f64::EPSILON, -f64::EPSILON, 0.0],
+        velocity_world_mps: [1e-300, -1e300, 123_456_789.123_456_79],
         observation: (0..9).map(|i| (i as f64 + k as f64).sin() * 1e-7).collect(),
         action: vec![],
         base_command: vec![1.0, -1.0, 0.999999999999999, -0.0],
@@ -90,7 +89,8 @@ fn awkward_values_and_changing_waypoints_round_trip_bit_exactly() {
     let events = vec![
         EventRecord { step: 0, time_s: 0.0, kind: EventKind::EpisodeStart },
         EventRecord { step: 3, time_s: 0.3, kind: EventKind::WaypointHit { index: 1, hit_count: 1 } },
-        EventRecord { step: 3, time_s: 0.3, kind: EventKind::GoalReached },
+        EventRecord { step: 3, time_s: 0.3, kind: EventKind::GoalReached { index: 7, hit_count: 2 } },
+        EventRecord { step: 4, time_s: 0.4, kind: EventKind::GoalTimedOut { index: 8 } },
         EventRecord { step: 20, time_s: 2.0, kind: EventKind::Failure { reason: "diverged: \"qacc\"\nat step 20".into() } },
         EventRecord { step: 39, time_s: 3.9, kind: EventKind::Success },
         EventRecord { step: 39, time_s: 3.9, kind: EventKind::EpisodeEnd },
@@ -271,13 +271,13 @@ fn csv_has_one_exact_row_per_step() {
         assert_eq!(fields[c_m1].parse::<f64>().unwrap().to_bits(), s.mixed[1].to_bits());
         assert_eq!(fields[c_d].parse::<f64>().unwrap().to_bits(), s.distance_to_waypoint_m.to_bits());
     }
-    let goal_steps: Vec<u64> = log.events.iter().filter(|e| e.kind == EventKind::GoalReached).map(|e| e.step).collect();
+    let goal_steps: Vec<u64> = log.events.iter().filter(|e| matches!(e.kind, EventKind::GoalReached { .. })).map(|e| e.step).collect();
     assert!(!goal_steps.is_empty());
     for k in goal_steps {
-        assert!(rows[k as usize].ends_with("goal_reached") || rows[k as usize].contains("goal_reached;failure"), "{}", rows[k as usize]);
+        assert!(rows[k as usize].contains("goal_reached(index="), "{}", rows[k as usize]);
     }
     // The failure reason holds a comma and quotes: the field is quoted CSV.
-    assert!(text.contains("\"goal_reached;failure(synthetic \"\"timeout\"\", with comma)\""));
+    assert!(text.contains(";failure(synthetic \"\"timeout\"\", with comma)\""), "failure reason not quoted");
 }
 
 fn rerun_synthetic(m: &RunMetadata) -> anyhow::Result<RunLog> {

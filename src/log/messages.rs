@@ -76,8 +76,7 @@ pub struct FrameTransform<'a> {
 pub struct VehicleState {
     pub step: u64,
     pub time_s: f64,
-    pub linear_velocity_mps: [f64; 3],
-    pub angular_velocity_rad_s: [f64; 3],
+    pub velocity_world_mps: [f64; 3],
     pub active_waypoint: usize,
     pub active_waypoint_m: [f64; 3],
     pub distance_to_waypoint_m: f64,

@@ -23,6 +23,7 @@
 //! nothing in the simulation depends on it.
 
 pub mod bench;
+pub mod from_env;
 pub mod messages;
 pub mod reader;
 pub mod replay;
@@ -33,6 +34,7 @@ pub mod types;
 pub mod writer;
 
 pub use bench::{bench_logging_overhead, LoggingBench};
+pub use from_env::RecordBuilder;
 pub use reader::{read_log, read_log_bytes};
 pub use summary::{first_difference, paper_energy, summarize, summarize_with, write_csv, Outcome, ReplaySummary};
 pub use types::{EnvKind, EventKind, EventRecord, FileDigest, RewardTerms, RunLog, RunMetadata, StepRecord};

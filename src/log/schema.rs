@@ -422,8 +422,7 @@ pub fn vehicle_state() -> Value {
         "blimpsim.VehicleState",
         "Vehicle velocity and waypoint tracking at a control step (the pose is on /tf)",
         json!({
-            "linear_velocity_mps": triple("Linear velocity, world frame, m/s"),
-            "angular_velocity_rad_s": triple("Angular velocity, body frame, rad/s"),
+            "velocity_world_mps": triple("Velocity, world frame, m/s"),
             "active_waypoint": { "type": "integer", "minimum": 0, "description": "Index of the active waypoint" },
             "active_waypoint_m": triple("Active waypoint position, world frame, m"),
             "distance_to_waypoint_m": { "type": "number", "minimum": 0, "description": "Distance to the active waypoint, m" }
@@ -519,7 +518,7 @@ pub fn event() -> Value {
     };
     json!({
         "title": "blimpsim.Event",
-        "description": "An episode event: waypoint hit, goal reached, success, failure with its reason, episode start/end",
+        "description": "An episode event: waypoint hit, goal reached or timed out, success, failure with its reason, episode start/end",
         "oneOf": [
             variant("episode_start", json!({})),
             variant("episode_end", json!({})),
@@ -527,7 +526,13 @@ pub fn event() -> Value {
                 "index": { "type": "integer", "minimum": 0, "description": "Index of the waypoint hit" },
                 "hit_count": { "type": "integer", "minimum": 1, "description": "Waypoint hits so far in the run, this one included" }
             })),
-            variant("goal_reached", json!({})),
+            variant("goal_reached", json!({
+                "index": { "type": "integer", "minimum": 0, "description": "Index of the goal (goals drawn so far, from 0)" },
+                "hit_count": { "type": "integer", "minimum": 1, "description": "Goals reached so far in the run, this one included" }
+            })),
+            variant("goal_timed_out", json!({
+                "index": { "type": "integer", "minimum": 0, "description": "Index of the goal that was not reached in time" }
+            })),
             variant("success", json!({})),
             variant("failure", json!({ "reason": { "type": "string", "description": "Why the run failed" } }))
         ]

@@ -4,7 +4,9 @@
 use super::schema;
 use super::types::{EnvKind, EventKind, RunLog, StepRecord};
 use super::LogError;
-use crate::env::{blimp_channels, turtle_actions};
+use crate::env::blimp_task::blimp_energy;
+use crate::env::turtle::turtle_energy;
+use crate::env::turtle_actions;
 use serde::Serialize;
 use std::fmt;
 use std::io::{BufWriter, Write};
@@ -113,16 +115,12 @@ pub fn paper_energy(env: EnvKind, steps: &[StepRecord]) -> Option<f64> {
         return None;
     }
     Some(match env {
-        EnvKind::Blimp => {
-            0.15 * mean_abs(steps, blimp_channels::RUDDER, |x| x)
-                + 0.05 * mean_abs(steps, blimp_channels::ELEVATOR, |x| x)
-                + 0.1 * (1.0 - mean_abs(steps, blimp_channels::SERVO, |x| x))
-                + 0.7 * mean_abs(steps, blimp_channels::THRUST, |x| x)
-        }
-        EnvKind::Turtle => {
-            0.25 * mean_abs(steps, 0, turtle_actions::normalised_to_v)
-                + 0.75 * mean_abs(steps, 1, turtle_actions::normalised_to_omega)
-        }
+        // The definitions live with the environments; the log only supplies the means.
+        EnvKind::Blimp => blimp_energy(&[0, 1, 2, 3].map(|c| mean_abs(steps, c, |x| x))),
+        EnvKind::Turtle => turtle_energy(
+            mean_abs(steps, 0, turtle_actions::normalised_to_v),
+            mean_abs(steps, 1, turtle_actions::normalised_to_omega),
+        ),
     })
 }
 
@@ -138,7 +136,7 @@ pub fn summarize_with(log: &RunLog, energy: &dyn Fn(&RunLog) -> Option<f64>) -> 
     let mut outcome: Option<Outcome> = None;
     for e in &log.events {
         match &e.kind {
-            EventKind::WaypointHit { .. } | EventKind::GoalReached => {
+            EventKind::WaypointHit { .. } | EventKind::GoalReached { .. } => {
                 hits += 1;
                 if hits == L_FROM_HIT {
                     from_step = Some(e.step);
@@ -202,7 +200,7 @@ pub fn write_csv_to(log: &RunLog, w: &mut dyn Write) -> std::io::Result<()> {
     let n_m = width(log, |s| s.mixed.len());
     let mut header: Vec<String> = ["step", "time_s", "pos_x_m", "pos_y_m", "pos_z_m", "quat_w", "quat_x", "quat_y", "quat_z"]
         .iter()
-        .chain(&["vel_x_mps", "vel_y_mps", "vel_z_mps", "ang_vel_x_rad_s", "ang_vel_y_rad_s", "ang_vel_z_rad_s"])
+        .chain(&["vel_x_mps", "vel_y_mps", "vel_z_mps"])
         .map(|s| s.to_string())
         .collect();
     header.extend((0..n_obs).map(|i| format!("obs_{i}")));
@@ -232,8 +230,7 @@ pub fn write_csv_to(log: &RunLog, w: &mut dyn Write) -> std::io::Result<()> {
         nums(&[s.time_s], 1, &mut row);
         nums(&s.position_m, 3, &mut row);
         nums(&s.quat_wxyz, 4, &mut row);
-        nums(&s.linear_velocity_mps, 3, &mut row);
-        nums(&s.angular_velocity_rad_s, 3, &mut row);
+        nums(&s.velocity_world_mps, 3, &mut row);
         nums(&s.observation, n_obs, &mut row);
         nums(&s.action, n_a, &mut row);
         nums(&s.base_command, n_u, &mut row);
@@ -285,12 +282,11 @@ fn diff_step(a: &StepRecord, b: &StepRecord) -> Option<String> {
     let wb: Vec<f64> = b.waypoints_m.iter().flatten().copied().collect();
     let ra = a.reward;
     let rb = b.reward;
-    let checks: [(&str, &str, Vec<f64>, Vec<f64>); 21] = [
+    let checks: [(&str, &str, Vec<f64>, Vec<f64>); 20] = [
         (schema::TF, "translation", a.position_m.to_vec(), b.position_m.to_vec()),
         (schema::TF, "rotation_wxyz", a.quat_wxyz.to_vec(), b.quat_wxyz.to_vec()),
         (schema::STATE, "time_s", vec![a.time_s], vec![b.time_s]),
-        (schema::STATE, "linear_velocity_mps", a.linear_velocity_mps.to_vec(), b.linear_velocity_mps.to_vec()),
-        (schema::STATE, "angular_velocity_rad_s", a.angular_velocity_rad_s.to_vec(), b.angular_velocity_rad_s.to_vec()),
+        (schema::STATE, "velocity_world_mps", a.velocity_world_mps.to_vec(), b.velocity_world_mps.to_vec()),
         (schema::STATE, "active_waypoint", vec![a.active_waypoint as f64], vec![b.active_waypoint as f64]),
         (schema::STATE, "active_waypoint_m", a.active_waypoint_m.to_vec(), b.active_waypoint_m.to_vec()),
         (schema::STATE, "distance_to_waypoint_m", vec![a.distance_to_waypoint_m], vec![b.distance_to_waypoint_m]),

@@ -174,7 +174,7 @@ impl SyntheticRun {
                     }
                 }
                 EnvKind::Turtle => {
-                    events.push(EventRecord { step: k, time_s: t, kind: EventKind::GoalReached });
+                    events.push(EventRecord { step: k, time_s: t, kind: EventKind::GoalReached { index: self.hits as usize - 1, hit_count: self.hits } });
                     self.waypoints = vec![[self.rng.random_range(0.0..11.1), self.rng.random_range(0.0..11.1), 0.0]];
                     if self.hits.is_multiple_of(7) {
                         events.push(EventRecord { step: k, time_s: t, kind: EventKind::Failure { reason: "synthetic \"timeout\", with comma".into() } });
@@ -191,8 +191,7 @@ impl SyntheticRun {
             time_s: t,
             position_m: self.pos,
             quat_wxyz: quat,
-            linear_velocity_mps: vel,
-            angular_velocity_rad_s: [roll, -noise, yaw_err.clamp(-0.3, 0.3) / self.dt_s],
+            velocity_world_mps: vel,
             observation,
             action,
             base_command: base,

@@ -148,10 +148,8 @@ pub struct StepRecord {
     pub position_m: [f64; 3],
     /// Vehicle attitude, world <- body, unit quaternion (w, x, y, z) as in MuJoCo.
     pub quat_wxyz: [f64; 4],
-    /// Linear velocity in the world frame, m/s.
-    pub linear_velocity_mps: [f64; 3],
-    /// Angular velocity in the body frame, rad/s.
-    pub angular_velocity_rad_s: [f64; 3],
+    /// Velocity in the world frame, m/s.
+    pub velocity_world_mps: [f64; 3],
     /// The agent's observation vector.
     pub observation: Vec<f64>,
     /// The agent action a.
@@ -186,8 +184,11 @@ pub enum EventKind {
     EpisodeEnd,
     /// Waypoint `index` was reached; `hit_count` counts hits in the run so far, this one included.
     WaypointHit { index: usize, hit_count: u64 },
-    /// The turtle reached its goal.
-    GoalReached,
+    /// The turtle reached goal `index` (goals drawn so far, from 0);
+    /// `hit_count` counts goals reached in the run so far, this one included.
+    GoalReached { index: usize, hit_count: u64 },
+    /// The turtle did not reach goal `index` in time and a new one was drawn.
+    GoalTimedOut { index: usize },
     Success,
     Failure { reason: String },
 }
@@ -199,7 +200,8 @@ impl EventKind {
             EventKind::EpisodeStart => "episode_start",
             EventKind::EpisodeEnd => "episode_end",
             EventKind::WaypointHit { .. } => "waypoint_hit",
-            EventKind::GoalReached => "goal_reached",
+            EventKind::GoalReached { .. } => "goal_reached",
+            EventKind::GoalTimedOut { .. } => "goal_timed_out",
             EventKind::Success => "success",
             EventKind::Failure { .. } => "failure",
         }
@@ -212,6 +214,10 @@ impl fmt::Display for EventKind {
             EventKind::WaypointHit { index, hit_count } => {
                 write!(f, "waypoint_hit(index={index}, hit_count={hit_count})")
             }
+            EventKind::GoalReached { index, hit_count } => {
+                write!(f, "goal_reached(index={index}, hit_count={hit_count})")
+            }
+            EventKind::GoalTimedOut { index } => write!(f, "goal_timed_out(index={index})"),
             EventKind::Failure { reason } => write!(f, "failure({reason})"),
             other => f.write_str(other.name()),
         }

@@ -117,8 +117,7 @@ fn check_step(s: &StepRecord) -> Result<(), LogError> {
     check_finite(k, schema::STATE, "time_s", &[s.time_s])?;
     check_finite(k, schema::TF, "position_m", &s.position_m)?;
     check_finite(k, schema::TF, "quat_wxyz", &s.quat_wxyz)?;
-    check_finite(k, schema::STATE, "linear_velocity_mps", &s.linear_velocity_mps)?;
-    check_finite(k, schema::STATE, "angular_velocity_rad_s", &s.angular_velocity_rad_s)?;
+    check_finite(k, schema::STATE, "velocity_world_mps", &s.velocity_world_mps)?;
     check_finite(k, schema::STATE, "active_waypoint_m", &s.active_waypoint_m)?;
     check_finite(k, schema::STATE, "distance_to_waypoint_m", &[s.distance_to_waypoint_m])?;
     check_finite(k, schema::OBSERVATION, "values", &s.observation)?;
@@ -258,8 +257,7 @@ impl Encoder {
             &messages::VehicleState {
                 step: k,
                 time_s: t,
-                linear_velocity_mps: s.linear_velocity_mps,
-                angular_velocity_rad_s: s.angular_velocity_rad_s,
+                velocity_world_mps: s.velocity_world_mps,
                 active_waypoint: s.active_waypoint,
                 active_waypoint_m: s.active_waypoint_m,
                 distance_to_waypoint_m: s.distance_to_waypoint_m,
