@@ -59,6 +59,18 @@ fn a_killed_run_replays_up_to_its_last_complete_chunk() {
         assert_eq!(log.metadata, expected.metadata);
         assert_eq!(log.events, expected.events);
 
+        // --verify on a truncated log compares it with the same prefix of the re-run.
+        let rerun = |m: &RunMetadata| -> anyhow::Result<RunLog> {
+            let mut l = synthetic_log(m.env, m.seed, n as u64 + 500);
+            l.metadata = m.clone();
+            Ok(l)
+        };
+        let report = blimpsim::log::replay::run(&path, None, true, Some(&rerun)).unwrap();
+        assert_eq!(
+            report.verification,
+            Some(blimpsim::log::replay::Verification::Identical { steps: n, events: log.events.len(), prefix_of_rerun: true })
+        );
+
         let s = summarize(&log);
         assert!(s.truncated);
         assert_eq!(s.steps, n as u64);
