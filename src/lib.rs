@@ -5,3 +5,5 @@ pub mod env;
 pub mod mujoco;
 pub mod info;
 pub mod log;
+pub mod physics;
+pub mod bench;
