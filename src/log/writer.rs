@@ -48,9 +48,9 @@ pub struct LogOptions {
 }
 
 /// Steps per batch handed to the background thread.
-pub const BATCH_STEPS: usize = 16;
+pub const BATCH_STEPS: usize = 64;
 /// Batches queued for the background thread before `write_step` blocks.
-pub const QUEUE_BATCHES: usize = 16;
+pub const QUEUE_BATCHES: usize = 8;
 
 impl Default for LogOptions {
     fn default() -> Self {
@@ -222,8 +222,9 @@ impl Encoder {
         Ok(())
     }
 
-    /// Encodes a step the validator accepted.
-    fn step(&mut self, s: &StepRecord) -> Result<(), LogError> {
+    /// Encodes a step the validator accepted. With `same_waypoints`, the
+    /// list is the previous step's and `s.waypoints_m` is left empty.
+    fn step(&mut self, s: &StepRecord, same_waypoints: bool) -> Result<(), LogError> {
         // Flush before this step so chunks end on step boundaries.
         if self.has_steps && (s.time_s >= self.next_flush_time_s || self.bytes_pending >= self.options.flush_bytes) {
             self.flush()?;
@@ -283,7 +284,7 @@ impl Encoder {
         if let Some(level) = s.buoyancy_level {
             self.emit(schema::BUOYANCY, k, ns, &messages::BuoyancyMsg { step: k, time_s: t, level })?;
         }
-        if self.waypoints.as_deref() != Some(&s.waypoints_m[..]) {
+        if !same_waypoints && self.waypoints.as_deref() != Some(&s.waypoints_m[..]) {
             self.emit(
                 schema::WAYPOINTS,
                 k,
@@ -305,7 +306,7 @@ impl Encoder {
                 self.env,
                 self.vehicle_frame,
                 stamp,
-                &s.waypoints_m,
+                self.waypoints.as_deref().unwrap_or_default(),
                 &self.visited,
                 s.active_waypoint,
                 &self.trace,
@@ -340,7 +341,7 @@ impl Encoder {
 }
 
 enum Item {
-    Step(Box<StepRecord>),
+    Step { record: StepRecord, same_waypoints: bool },
     Event(EventRecord),
 }
 
@@ -351,7 +352,7 @@ enum Job {
 
 fn encode(enc: &mut Encoder, item: &Item) -> Result<(), LogError> {
     match item {
-        Item::Step(s) => enc.step(s),
+        Item::Step { record, same_waypoints } => enc.step(record, *same_waypoints),
         Item::Event(e) => enc.event(e),
     }
 }
@@ -404,6 +405,7 @@ enum Sink {
 pub struct RunLogWriter {
     sink: Sink,
     path: PathBuf,
+    last_waypoints: Vec<[f64; 3]>,
     last_step: Option<u64>,
     last_time_s: f64,
     steps_written: u64,
@@ -441,7 +443,7 @@ impl RunLogWriter {
         } else {
             Sink::Inline(Box::new(enc))
         };
-        Ok(RunLogWriter { sink, path, last_step: None, last_time_s: 0.0, steps_written: 0 })
+        Ok(RunLogWriter { sink, path, last_waypoints: Vec::new(), last_step: None, last_time_s: 0.0, steps_written: 0 })
     }
 
     pub fn path(&self) -> &Path {
@@ -497,7 +499,7 @@ impl RunLogWriter {
             Sink::Inline(enc) => return encode(enc, &item),
             Sink::Background { jobs: None, .. } => return Err(LogError::Finished),
             Sink::Background { batch, batch_steps, .. } => {
-                if matches!(item, Item::Step(_)) {
+                if matches!(item, Item::Step { .. }) {
                     *batch_steps += 1;
                 }
                 batch.push(item);
@@ -557,7 +559,20 @@ impl RunLogWriter {
                 s.waypoints_m.len()
             )));
         }
-        self.submit(Item::Step(Box::new(s.clone())))?;
+        // The waypoint list rarely changes: hand it over only when it does.
+        let same_waypoints = self.last_waypoints == s.waypoints_m;
+        let record = StepRecord {
+            observation: s.observation.clone(),
+            action: s.action.clone(),
+            base_command: s.base_command.clone(),
+            mixed: s.mixed.clone(),
+            waypoints_m: if same_waypoints { Vec::new() } else { s.waypoints_m.clone() },
+            ..*s
+        };
+        if !same_waypoints {
+            self.last_waypoints.clone_from(&s.waypoints_m);
+        }
+        self.submit(Item::Step { record, same_waypoints })?;
         self.last_step = Some(s.step);
         self.last_time_s = s.time_s;
         self.steps_written += 1;
