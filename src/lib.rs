@@ -7,3 +7,4 @@ pub mod info;
 pub mod log;
 pub mod physics;
 pub mod bench;
+pub mod eval;
