@@ -5,6 +5,7 @@ pub mod control;
 pub mod env;
 pub mod mujoco;
 pub mod info;
+pub mod log;
 pub mod physics;
 pub mod bench;
 pub mod eval;
