@@ -102,6 +102,13 @@
     <numeric name="flap_rate_rad_s" data="2.0"/>
     <numeric name="stick_max_rad" data="1.5708"/>
     <numeric name="stick_rate_rad_s" data="2.0"/>
+    <!-- Servo map sigma = stick_max sign(eps) |eps|^p, p = (forward half,
+         backward half): eps -1 forward, -0.5 45 deg forward-up, 0 up, 0.5
+         22.5 deg backward-up, 1 backward. The backward (descend) half is
+         steeper near vertical so reverse thrust within the paper's descend
+         clamps can push down harder than the +-7 % buoyancy offsets; why in
+         src/physics/actuators.rs. -->
+    <numeric name="stick_exponent" data="1 2"/>
 
     <!-- Thrusters: maximum thrust per main motor and of the tail rotor, N;
          first-order motor-speed lag, s. -->

@@ -4,7 +4,7 @@
 use blimpsim::control::lti::{eigenvalues, StateSpace};
 use blimpsim::control::paper::PaperDesigns;
 use blimpsim::control::runtime::{AltitudeMode, SaturatedController, ASCEND_TRIM, DESCEND_TRIM};
-use blimpsim::control::{synthesize_all, HinfBlimp, HinfTurtle, PidBlimp, PidTurtle};
+use blimpsim::control::{synthesize_all, HinfBlimp, HinfTurtle, PidBlimp, PidTurtle, PlantAdaptation};
 use blimpsim::env::{blimp_channels as ch, blimp_errors as be, turtle_actions, BaseController};
 use nalgebra::{DMatrix, DVector};
 use std::f64::consts::PI;
@@ -201,7 +201,8 @@ fn fly_yaw(c: &mut dyn BaseController, yaw_error0: f64, seconds: f64) -> Vec<f64
 #[test]
 fn yaw_controller_on_the_delayed_integrator() {
     for e0 in [1.0, -2.5] {
-        let mut c = HinfBlimp::new(designs()).unwrap();
+        // The paper's plant: no adaptation.
+        let mut c = HinfBlimp::new(designs()).unwrap().with_adaptation(PlantAdaptation::PAPER);
         let errs = fly_yaw(&mut c, e0, 120.0);
         let last = errs[errs.len() - 1].abs();
         assert!(last < 0.01 * e0.abs(), "yaw error after 120 s: {last}");
@@ -212,7 +213,7 @@ fn yaw_controller_on_the_delayed_integrator() {
     // A design with a first-order Pade approximation copes with the true delay too.
     let o = blimpsim::control::SynthOptions { pade_order: 1, ..Default::default() };
     let d = blimpsim::control::synthesize_all_with(&o).unwrap();
-    let errs = fly_yaw(&mut HinfBlimp::new(&d).unwrap(), 1.0, 120.0);
+    let errs = fly_yaw(&mut HinfBlimp::new(&d).unwrap().with_adaptation(PlantAdaptation::PAPER), 1.0, 120.0);
     assert!(errs.last().unwrap().abs() < 0.01);
 }
 
@@ -316,7 +317,8 @@ fn rudder_sign_option_mirrors_the_yaw_channel() {
 
 #[test]
 fn pid_blimp_matches_hand_computation() {
-    let mut c = PidBlimp::new();
+    // The original code's PID (no plant adaptation, ascend window only).
+    let mut c = PidBlimp::original();
     let mut e = [0.0; be::LEN];
     e[be::PLANAR_DISTANCE_M] = 30.0;
     e[be::ALTITUDE_ERROR_M] = -5.0; // blimp 5 m above the waypoint
@@ -354,6 +356,41 @@ fn pid_blimp_matches_hand_computation() {
     e[be::YAW_ERROR_RAD] = 0.4;
     e[be::YAW_RATE_RAD_S] = 0.2;
     assert!((m.command(&e)[ch::RUDDER] + p.command(&e)[ch::RUDDER]).abs() < 1e-15);
+}
+
+/// The project's PID: the original's terms through the blimpsim plant
+/// adaptation (yaw error doubled, ascend servo reflected in its window) and
+/// mirrored servo/thrust below the waypoint.
+#[test]
+fn adapted_pid_blimp_matches_hand_computation() {
+    let mut c = PidBlimp::new();
+    let mut e = [0.0; be::LEN];
+    e[be::PLANAR_DISTANCE_M] = 30.0;
+    e[be::ALTITUDE_ERROR_M] = -5.0; // 5 m above the waypoint: descend
+    e[be::YAW_ERROR_RAD] = 0.2;
+    e[be::YAW_RATE_RAD_S] = 0.1;
+    let u = c.command(&e);
+    let (ey, dey) = (-2.0 * 0.2 / PI, 2.0 * 0.1 / PI);
+    let rudder = 0.5 * (10.0 * ey + 0.001 * (ey * 0.1) + 0.01 * dey);
+    let ez = 0.05;
+    let elevator = 2.0 * (6.0 * ez + 0.02 * ez * 0.1) + 0.005;
+    let servo = -(2.0 * (3.0 * ez + 0.01 * ez * 0.1) - 1.0);
+    let thrust = -(1.6 * 30.0 / (100.0 * 3f64.sqrt()) + 0.2);
+    for (got, want) in u.iter().zip([rudder, elevator, servo, thrust]) {
+        assert!((got - want).abs() < 1e-12, "{u:?}");
+    }
+    assert!(servo >= 0.5 && thrust <= -0.4, "descend window");
+    // Below the waypoint: the ascend window, reflected (eps -> -1.5 - eps):
+    // far below, the steep edge -0.5 that climbs most in the simulation.
+    e[be::ALTITUDE_ERROR_M] = 50.0;
+    let u = c.command(&e);
+    assert_eq!(u[ch::SERVO], -0.5);
+    assert!(u[ch::THRUST] > 0.0);
+    // Just below: the original holds its servo at -1 (the paper's
+    // most-climbing end), the adapted one at the reflected -0.5.
+    e[be::ALTITUDE_ERROR_M] = 1.0;
+    assert_eq!(PidBlimp::original().command(&e)[ch::SERVO], -1.0);
+    assert_eq!(PidBlimp::new().command(&e)[ch::SERVO], -0.5);
 }
 
 #[test]

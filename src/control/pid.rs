@@ -11,7 +11,23 @@
 //!   blimp's height above the waypoint on the observation's +-100 m scale;
 //! - distance (thrust): e = -(planar distance)/(100 sqrt 3) m, so thrust
 //!   grows from 0.4 at 21.6 m to 0.6 at 43.3 m.
+//!
+//! Two additions for this project's simulated blimp, both off in
+//! [`PidBlimp::original`]:
+//! - the servo goes through the same [`PlantAdaptation`] as the H-infinity
+//!   controller (the original's offset -1 and clamp [-1, -0.5] assume, like
+//!   the paper's ascend model, that eps = -1 climbs most; here -0.5 does);
+//! - a descend mode: the original only has the ascend window (thrust
+//!   forward), and in the simulation its least-climbing setting still
+//!   climbs ~0.3 m/s (forward thrust under the centre of gravity holds the
+//!   nose ~12 deg up, and the elevator moves the pitch by ~1 deg at
+//!   1.2 m/s), so it can never come down to a waypoint. Below zero
+//!   relative altitude the servo and thrust commands are mirrored (eps ->
+//!   -eps, delta -> -delta), the paper's own rule for its descend
+//!   controller ("ascend and descend differ by the sign of rows 2-3"); the
+//!   elevator keeps its sign, as in the paper's models.
 
+use super::runtime::PlantAdaptation;
 use crate::env::{blimp_channels, blimp_errors, turtle_actions, turtle_errors, BaseController};
 
 /// Scale of the blimp's altitude observation, metres.
@@ -64,6 +80,8 @@ pub struct PidBlimp {
     pub servo: Pid,
     pub velocity: Pid,
     yaw_sign: f64,
+    adaptation: PlantAdaptation,
+    descend_mode: bool,
 }
 
 impl Default for PidBlimp {
@@ -73,14 +91,33 @@ impl Default for PidBlimp {
 }
 
 impl PidBlimp {
+    /// The original gains with this project's adaptation and descend mode
+    /// (module docs).
     pub fn new() -> Self {
+        Self { adaptation: PlantAdaptation::BLIMPSIM, descend_mode: true, ..Self::original() }
+    }
+
+    /// The original code's PID exactly: ascend window only, no adaptation.
+    pub fn original() -> Self {
         Self {
             yaw: Pid::new(10.0, 0.001, 0.01, 0.5, 0.0, -1.0, 1.0, PID_DT_S),
             altitude: Pid::new(6.0, 0.02, 0.0, 2.0, 0.005, -1.0, 1.0, PID_DT_S),
             servo: Pid::new(3.0, 0.01, 0.0, 2.0, -1.0, -1.0, -0.5, PID_DT_S),
             velocity: Pid::new(1.6, 0.0, 0.0, -1.0, 0.2, 0.4, 0.6, PID_DT_S),
             yaw_sign: 1.0,
+            adaptation: PlantAdaptation::PAPER,
+            descend_mode: false,
         }
+    }
+
+    pub fn with_adaptation(mut self, adaptation: PlantAdaptation) -> Self {
+        self.adaptation = adaptation;
+        self
+    }
+
+    pub fn with_descend_mode(mut self, on: bool) -> Self {
+        self.descend_mode = on;
+        self
     }
 
     /// See [`super::HinfBlimp::with_yaw_rate_per_rudder_sign`].
@@ -103,8 +140,9 @@ impl BaseController for PidBlimp {
     fn command(&mut self, errors: &[f64]) -> Vec<f64> {
         assert!(errors.len() >= blimp_errors::LEN, "blimp error vector needs {} entries", blimp_errors::LEN);
         let pi = std::f64::consts::PI;
-        let e_yaw = -self.yaw_sign * errors[blimp_errors::YAW_ERROR_RAD] / pi;
-        let de_yaw = self.yaw_sign * errors[blimp_errors::YAW_RATE_RAD_S] / pi;
+        let k = self.yaw_sign * self.adaptation.yaw_error_scale;
+        let e_yaw = -k * errors[blimp_errors::YAW_ERROR_RAD] / pi;
+        let de_yaw = k * errors[blimp_errors::YAW_RATE_RAD_S] / pi;
         let e_alt = -errors[blimp_errors::ALTITUDE_ERROR_M] / ALTITUDE_SCALE_M;
         let e_dist = -errors[blimp_errors::PLANAR_DISTANCE_M] / DISTANCE_SCALE_M;
         let mut out = vec![0.0; blimp_channels::LEN];
@@ -112,6 +150,12 @@ impl BaseController for PidBlimp {
         out[blimp_channels::ELEVATOR] = self.altitude.step(e_alt, 0.0);
         out[blimp_channels::SERVO] = self.servo.step(e_alt, 0.0);
         out[blimp_channels::THRUST] = self.velocity.step(e_dist, 0.0);
+        if self.descend_mode && errors[blimp_errors::ALTITUDE_ERROR_M] < 0.0 {
+            out[blimp_channels::SERVO] = -out[blimp_channels::SERVO];
+            out[blimp_channels::THRUST] = -out[blimp_channels::THRUST];
+        } else {
+            out[blimp_channels::SERVO] = self.adaptation.ascend_servo(out[blimp_channels::SERVO]);
+        }
         out.iter_mut().for_each(|v| *v = v.clamp(-1.0, 1.0));
         out
     }

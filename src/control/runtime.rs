@@ -3,10 +3,13 @@
 //!
 //! Sign conventions (those of the paper's plant models, which the designs
 //! assume): for the blimp, a positive rudder command turns the nose towards
-//! decreasing yaw (yaw' = -20 zeta), a positive elevator command makes the
-//! blimp sink (z' = -0.4 eta), servo < 0 with positive thrust climbs and
-//! pushes forward, positive thrust moves forward. If the simulated rudder
-//! turns the other way, build the controller with
+//! decreasing yaw (yaw' = -20 deg/s zeta), a positive elevator command makes
+//! the blimp sink (z' = -0.4 eta), servo < 0 with positive thrust climbs and
+//! pushes forward, positive thrust moves forward. Where this project's
+//! simulated blimp differs in sign or scale, a [`PlantAdaptation`] between
+//! the controllers and the plant restores the paper's loop (the designs
+//! themselves stay the paper's). If a simulated rudder turns the other way,
+//! build the controller with
 //! [`HinfBlimp::with_yaw_rate_per_rudder_sign`]`(1.0)`.
 
 use super::lti::StateSpace;
@@ -204,6 +207,58 @@ impl BaseController for HinfTurtle {
     }
 }
 
+/// Static sign/scale adaptation between the paper's blimp controllers and a
+/// simulated plant whose linearisation differs from the paper's models
+/// (measured by `blimpsim physics-check --linearised`). It leaves the
+/// synthesised controllers untouched; it changes what they see so that the
+/// loop has the signs and gains they were designed for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantAdaptation {
+    /// Factor on the yaw error (degrees) fed to the yaw controller: the
+    /// paper's yaw-rate gain over the plant's (same sign: > 0).
+    pub yaw_error_scale: f64,
+    /// Reflect the servo command within the ascend window [-1, -0.5]
+    /// (eps -> -1.5 - eps): for a plant whose climb rate grows towards
+    /// eps = -0.5 rather than towards -1 as in the paper's ascend model
+    /// (dz/d eps = -0.77). The window maps onto itself, so clamps and
+    /// anti-windup are unchanged in the controller's coordinates.
+    pub ascend_servo_reflected: bool,
+}
+
+impl PlantAdaptation {
+    /// The paper's models exactly: no adaptation.
+    pub const PAPER: PlantAdaptation = PlantAdaptation { yaw_error_scale: 1.0, ascend_servo_reflected: false };
+    /// This project's MuJoCo blimp (README, physics section):
+    /// - yaw: -9.7 deg/s per unit rudder at the ascend trim and -10.3 at
+    ///   hover against the paper's -20, so the yaw error is doubled (the
+    ///   designed crossover is kept; tests check the loop on the measured
+    ///   gain and dead time);
+    /// - ascend: d(climb)/d(eps) = +1.33 m/s per unit at the trim (the
+    ///   paper: -0.77). With the paper's sign the ascend loop on the
+    ///   simulated input matrix has a pole at +0.24 rad/s; reflected, all
+    ///   poles are stable. The servo map cannot fix this alone: within the
+    ///   window a steeper stick climbs more and flies slower, while the
+    ///   paper's model has eps -> -1 increase both (d(-l)/dt / d eps = -5).
+    /// - descend: all signs agree with the paper's model; no change.
+    pub const BLIMPSIM: PlantAdaptation = PlantAdaptation { yaw_error_scale: 2.0, ascend_servo_reflected: true };
+
+    /// The servo command actually sent in ascend mode for the controller's
+    /// `eps` (already within the window).
+    pub fn ascend_servo(&self, eps: f64) -> f64 {
+        if self.ascend_servo_reflected {
+            ASCEND_TRIM.lo[blimp_channels::SERVO] + ASCEND_TRIM.hi[blimp_channels::SERVO] - eps
+        } else {
+            eps
+        }
+    }
+}
+
+impl Default for PlantAdaptation {
+    fn default() -> Self {
+        PlantAdaptation::BLIMPSIM
+    }
+}
+
 /// Altitude mode of the blimp controller.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum AltitudeMode {
@@ -239,6 +294,7 @@ pub struct HinfBlimp {
     descend: SaturatedController,
     mode: Option<AltitudeMode>,
     yaw_sign: f64,
+    adaptation: PlantAdaptation,
 }
 
 fn deviation_limits(t: &ModeTrim) -> ([f64; 3], [f64; 3]) {
@@ -249,6 +305,8 @@ fn deviation_limits(t: &ModeTrim) -> ([f64; 3], [f64; 3]) {
 }
 
 impl HinfBlimp {
+    /// The paper's controllers adapted to this project's simulated blimp
+    /// ([`PlantAdaptation::BLIMPSIM`]); see [`Self::with_adaptation`].
     pub fn new(d: &PaperDesigns) -> Result<Self> {
         let (alo, ahi) = deviation_limits(&ASCEND_TRIM);
         let (dlo, dhi) = deviation_limits(&DESCEND_TRIM);
@@ -258,7 +316,19 @@ impl HinfBlimp {
             descend: SaturatedController::new(&d.descend.kd, &dlo, &dhi)?,
             mode: None,
             yaw_sign: 1.0,
+            adaptation: PlantAdaptation::BLIMPSIM,
         })
+    }
+
+    /// Replaces the plant adaptation ([`PlantAdaptation::PAPER`] runs the
+    /// controllers exactly as designed).
+    pub fn with_adaptation(mut self, adaptation: PlantAdaptation) -> Self {
+        self.adaptation = adaptation;
+        self
+    }
+
+    pub fn adaptation(&self) -> PlantAdaptation {
+        self.adaptation
     }
 
     /// Adapts to a simulator whose positive rudder command gives a yaw rate
@@ -313,10 +383,13 @@ impl BaseController for HinfBlimp {
         // The paper's yaw plant theta' = -20 u_zeta is in degrees per second
         // (full rudder turns the blimp at ~20 deg/s; 20 rad/s would be
         // absurd), so the yaw loop runs on the error in degrees.
-        let yaw_error_deg = errors[blimp_errors::YAW_ERROR_RAD].to_degrees();
+        let yaw_error_deg = errors[blimp_errors::YAW_ERROR_RAD].to_degrees() * self.adaptation.yaw_error_scale;
         out[blimp_channels::RUDDER] = self.yaw.step(&[self.yaw_sign * yaw_error_deg])[0];
         for (c, v) in out.iter_mut().enumerate() {
             *v = v.clamp(trim.lo[c], trim.hi[c]).clamp(-1.0, 1.0);
+        }
+        if mode == AltitudeMode::Ascend {
+            out[blimp_channels::SERVO] = self.adaptation.ascend_servo(out[blimp_channels::SERVO]);
         }
         out
     }

@@ -11,13 +11,24 @@
 //!   the trailing edges); positive eta pitches the nose down and sinks in
 //!   forward flight, matching the sign of the paper's ascend/descend models
 //!   (dz/dt = -0.4 u_eta).
-//! - servo epsilon: stick tilt sigma = epsilon * stick_max, positive tilts
-//!   the thrust backward. A positive thrust then pushes along
-//!   (-sin sigma, 0, cos sigma): epsilon = -1 straight forward, -0.5 forward
-//!   and up at 45 deg, 0 straight up, +0.5 backward and up, +1 straight
-//!   backward. So the ascend trim (epsilon in [-1, -0.5], delta > 0) pushes
-//!   forward and up, and the descend trim (epsilon in [0.5, 1], delta < 0)
+//! - servo epsilon: stick tilt sigma = stick_max sign(eps) |eps|^p, with
+//!   p = p_fwd for eps < 0 and p_back for eps > 0 (model numeric
+//!   `stick_exponent`, default 1 and 2); positive tilts the thrust
+//!   backward. A positive thrust then pushes along (-sin sigma, 0, cos sigma):
+//!   epsilon = -1 straight forward, -0.5 forward and up at 45 deg, 0 straight
+//!   up, +0.5 backward and up at 22.5 deg from vertical, +1 straight
+//!   backward. So the ascend window (epsilon in [-1, -0.5], delta > 0) pushes
+//!   forward and up, and the descend window (epsilon in [0.5, 1], delta < 0)
 //!   pushes forward and down (straight forward only at epsilon = 1).
+//!   Why the backward half is quadratic: the paper's controllers hold
+//!   |delta| <= 0.6 (11.2 N) in both windows and are tested at +-7 % lift
+//!   (+-7.8 N). Climbing, the forward thrust under the centre of gravity
+//!   pitches the nose up ~25 deg (measured), so the stick at 45 deg already
+//!   points the thrust ~70 deg up; descending on reverse thrust the blimp
+//!   stays level, and a 45 deg stick gives only 7.9 N down, about the
+//!   offset with nothing left to steer. The quadratic half puts the descend
+//!   window's steep edge at 22.5 deg (10.3 N down) and keeps +-1 horizontal
+//!   (the 2 m/s calibration) and 0 vertical.
 //! - thrust delta: both main motors. The command sets the motor speed
 //!   w = sign(delta) sqrt(|delta|) (normalised), the speed follows with the
 //!   motor lag, and thrust = T_max w |w|: reversible k w|w| propellers whose
@@ -33,6 +44,8 @@ pub struct ActuatorParams {
     pub flap_rate_rad_s: f64,
     pub stick_max_rad: f64,
     pub stick_rate_rad_s: f64,
+    /// Exponents [p_fwd, p_back] of the servo map (module docs).
+    pub stick_exponent: [f64; 2],
     pub main_thrust_max_n: f64,
     pub tail_thrust_max_n: f64,
     pub motor_tau_s: f64,
@@ -79,9 +92,15 @@ impl ActuatorParams {
         let main = speed_for(command[THRUST]);
         Targets {
             flap_rad: [rudder, rudder, elevator, elevator],
-            stick_rad: command[SERVO] * self.stick_max_rad,
+            stick_rad: self.stick_angle_rad(command[SERVO]),
             motor_speed: [main, main, speed_for(command[RUDDER])],
         }
+    }
+
+    /// Stick tilt for a servo command in [-1, 1], rad (positive backward).
+    pub fn stick_angle_rad(&self, epsilon: f64) -> f64 {
+        let p = if epsilon < 0.0 { self.stick_exponent[0] } else { self.stick_exponent[1] };
+        epsilon.signum() * epsilon.abs().powf(p) * self.stick_max_rad
     }
 
     pub fn thrust_n(&self, motor_speed: [f64; 3]) -> [f64; 3] {
@@ -135,6 +154,7 @@ mod tests {
             flap_rate_rad_s: 2.0,
             stick_max_rad: 90f64.to_radians(),
             stick_rate_rad_s: 2.0,
+            stick_exponent: [1.0, 2.0],
             main_thrust_max_n: 9.3,
             tail_thrust_max_n: 0.84,
             motor_tau_s: 1.0,
@@ -161,6 +181,21 @@ mod tests {
         }
         let s = ActuatorState::settled(&p, [-0.5, 0.0, 0.0, 0.0]);
         assert!((p.thrust_n(s.motor_speed)[2] + 0.42).abs() < 1e-12);
+    }
+
+    #[test]
+    fn servo_map_keeps_the_windows_meaning() {
+        let p = params();
+        let deg = |e: f64| p.stick_angle_rad(e).to_degrees();
+        assert!((deg(-1.0) + 90.0).abs() < 1e-3 && (deg(1.0) - 90.0).abs() < 1e-3 && deg(0.0) == 0.0);
+        assert!((deg(-0.5) + 45.0).abs() < 1e-3 && (deg(0.5) - 22.5).abs() < 1e-3);
+        // Monotonic over the whole range.
+        let mut last = f64::NEG_INFINITY;
+        for k in -100..=100 {
+            let a = deg(k as f64 / 100.0);
+            assert!(a > last);
+            last = a;
+        }
     }
 
     #[test]

@@ -8,7 +8,7 @@
 //! Units are SI throughout (m, s, kg, N, rad). World frame: x forward/east,
 //! z up. Body frame: x to the nose, y to port, z up. Command channels and
 //! their meaning: [`actuators`] (rudder zeta > 0 yaws to starboard,
-//! elevator eta > 0 pitches up, servo epsilon: -1 thrust forward, 0 up,
+//! elevator eta > 0 pitches down, servo epsilon: -1 thrust forward, 0 up,
 //! +1 backward; thrust delta reversible).
 //!
 //! Stages, one concept each: [`table`] (coefficients), [`aero`] (surface

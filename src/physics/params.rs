@@ -143,6 +143,15 @@ impl BlimpParams {
                 flap_rate_rad_s: positive(model, "flap_rate_rad_s")?,
                 stick_max_rad: positive(model, "stick_max_rad")?,
                 stick_rate_rad_s: positive(model, "stick_rate_rad_s")?,
+                stick_exponent: {
+                    let v = numeric(model, "stick_exponent", 2)?;
+                    if !(v[0] > 0.0 && v[1] > 0.0) {
+                        return Err(PhysicsError::InvalidModel(format!(
+                            "numeric 'stick_exponent' (forward, backward) must be > 0, is {v:?}"
+                        )));
+                    }
+                    [v[0], v[1]]
+                },
                 main_thrust_max_n: positive(model, "main_thrust_max_n")?,
                 tail_thrust_max_n: positive(model, "tail_thrust_max_n")?,
                 motor_tau_s: positive(model, "motor_tau_s")?,
