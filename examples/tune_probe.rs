@@ -9,7 +9,8 @@ fn main() {
     let wind_mps = a.get(2).map(|s| s.parse().unwrap()).unwrap_or(0.0);
     let buoyancy = a.get(3).map(|s| s.parse().unwrap()).unwrap_or(1.0);
     let every = a.get(4).map(|s| s.parse::<f64>().unwrap()).unwrap_or(10.0);
-    let opts = FlyOptions { controller, wind_mps, buoyancy, ..FlyOptions::default() };
+    let seed = std::env::var("SEED").ok().map(|v| v.parse().unwrap()).unwrap_or(0);
+    let opts = FlyOptions { controller, wind_mps, buoyancy, seed, ..FlyOptions::default() };
     let n = (every * 10.0).round() as u64;
     let r = fly(&opts, &mut |r| {
         let i = &r.info;

@@ -41,9 +41,9 @@ fn blimpsim_adaptation_matches_the_measured_signs_and_gains() {
     let a = PlantAdaptation::BLIMPSIM;
     let (ascend, descend) = (&r.trims[0], &r.trims[1]);
     // Ascend: the climb slope in eps has the opposite sign to the paper's
-    // model, which is what the reflection is for.
-    let reflect = ascend.slopes[1][1].signum() != ascend.paper_b[1][1].signum();
-    assert_eq!(a.ascend_servo_reflected, reflect, "ascend d(climb)/d eps {} vs paper {}", ascend.slopes[1][1], ascend.paper_b[1][1]);
+    // model, which is what the servo sign is for.
+    let sign = ascend.slopes[1][1].signum() * ascend.paper_b[1][1].signum();
+    assert_eq!(a.ascend_servo_sign, sign, "ascend d(climb)/d eps {} vs paper {}", ascend.slopes[1][1], ascend.paper_b[1][1]);
     // Descend: every sign of the servo and thrust columns agrees with the paper.
     for row in 0..2 {
         for col in [1, 2] {
@@ -62,7 +62,8 @@ fn blimpsim_adaptation_matches_the_measured_signs_and_gains() {
 }
 
 /// On the simulated blimp's measured input matrices, the paper's ascend
-/// controller is unstable without the reflection and stable with it; the
+/// controller is unstable with the paper's servo sign and stable with the
+/// adaptation's; the
 /// descend controller is stable as designed.
 #[test]
 fn altitude_loops_on_the_measured_plant() {
@@ -70,7 +71,8 @@ fn altitude_loops_on_the_measured_plant() {
     let d = designs();
     let asc = r.trims[0].slopes;
     assert!(max_real_pole(&d.ascend.k, asc, 1.0) > 0.05, "paper signs on the sim: unstable");
-    assert!(max_real_pole(&d.ascend.k, asc, -1.0) < 0.0, "reflected: stable");
+    let s = PlantAdaptation::BLIMPSIM.ascend_servo_sign;
+    assert!(max_real_pole(&d.ascend.k, asc, s) < 0.0, "adapted: stable");
     assert!(max_real_pole(&d.descend.k, r.trims[1].slopes, 1.0) < 0.0);
 }
 

@@ -202,7 +202,7 @@ fn fly_yaw(c: &mut dyn BaseController, yaw_error0: f64, seconds: f64) -> Vec<f64
 fn yaw_controller_on_the_delayed_integrator() {
     for e0 in [1.0, -2.5] {
         // The paper's plant: no adaptation.
-        let mut c = HinfBlimp::new(designs()).unwrap().with_adaptation(PlantAdaptation::PAPER);
+        let mut c = HinfBlimp::with_plant(designs(), PlantAdaptation::PAPER).unwrap();
         let errs = fly_yaw(&mut c, e0, 120.0);
         let last = errs[errs.len() - 1].abs();
         assert!(last < 0.01 * e0.abs(), "yaw error after 120 s: {last}");
@@ -213,7 +213,7 @@ fn yaw_controller_on_the_delayed_integrator() {
     // A design with a first-order Pade approximation copes with the true delay too.
     let o = blimpsim::control::SynthOptions { pade_order: 1, ..Default::default() };
     let d = blimpsim::control::synthesize_all_with(&o).unwrap();
-    let errs = fly_yaw(&mut HinfBlimp::new(&d).unwrap().with_adaptation(PlantAdaptation::PAPER), 1.0, 120.0);
+    let errs = fly_yaw(&mut HinfBlimp::with_plant(&d, PlantAdaptation::PAPER).unwrap(), 1.0, 120.0);
     assert!(errs.last().unwrap().abs() < 0.01);
 }
 
@@ -359,7 +359,7 @@ fn pid_blimp_matches_hand_computation() {
 }
 
 /// The project's PID: the original's terms through the blimpsim plant
-/// adaptation (yaw error doubled, ascend servo reflected in its window) and
+/// adaptation (yaw error doubled, ascend servo error negated) and
 /// mirrored servo/thrust below the waypoint.
 #[test]
 fn adapted_pid_blimp_matches_hand_computation() {
@@ -380,17 +380,19 @@ fn adapted_pid_blimp_matches_hand_computation() {
         assert!((got - want).abs() < 1e-12, "{u:?}");
     }
     assert!(servo >= 0.5 && thrust <= -0.4, "descend window");
-    // Below the waypoint: the ascend window, reflected (eps -> -1.5 - eps):
-    // far below, the steep edge -0.5 that climbs most in the simulation.
+    // Below the waypoint: the ascend window with the servo error negated,
+    // so the stick tilts up from -1 (horizontal) as the blimp falls below:
+    // eps = -1 + 2 (3 dz/100 + 0.01 int), up to -0.5 from ~8 m below.
+    e[be::ALTITUDE_ERROR_M] = 5.0;
+    let mut fresh = PidBlimp::new();
+    let u = fresh.command(&e);
+    let servo = -1.0 + 2.0 * (3.0 * 0.05 + 0.01 * 0.05 * 0.1);
+    assert!((u[ch::SERVO] - servo).abs() < 1e-12 && u[ch::THRUST] > 0.0, "{u:?}");
     e[be::ALTITUDE_ERROR_M] = 50.0;
-    let u = c.command(&e);
-    assert_eq!(u[ch::SERVO], -0.5);
-    assert!(u[ch::THRUST] > 0.0);
-    // Just below: the original holds its servo at -1 (the paper's
-    // most-climbing end), the adapted one at the reflected -0.5.
-    e[be::ALTITUDE_ERROR_M] = 1.0;
-    assert_eq!(PidBlimp::original().command(&e)[ch::SERVO], -1.0);
     assert_eq!(PidBlimp::new().command(&e)[ch::SERVO], -0.5);
+    // The original holds its servo at -1 below the waypoint (the paper's
+    // most-climbing end).
+    assert_eq!(PidBlimp::original().command(&e)[ch::SERVO], -1.0);
 }
 
 #[test]

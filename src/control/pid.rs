@@ -14,9 +14,11 @@
 //!
 //! Two additions for this project's simulated blimp, both off in
 //! [`PidBlimp::original`]:
-//! - the servo goes through the same [`PlantAdaptation`] as the H-infinity
-//!   controller (the original's offset -1 and clamp [-1, -0.5] assume, like
-//!   the paper's ascend model, that eps = -1 climbs most; here -0.5 does);
+//! - the same [`PlantAdaptation`] as the H-infinity controller: yaw error
+//!   scaled, and the servo loop's error negated (the original's offset -1
+//!   and clamp [-1, -0.5] assume, like the paper's ascend model, that
+//!   eps = -1 climbs most; here -0.5 does), so the stick tilts up from
+//!   horizontal as the blimp falls below the waypoint;
 //! - a descend mode: the original only has the ascend window (thrust
 //!   forward), and in the simulation its least-climbing setting still
 //!   climbs ~0.3 m/s (forward thrust under the centre of gravity holds the
@@ -148,13 +150,15 @@ impl BaseController for PidBlimp {
         let mut out = vec![0.0; blimp_channels::LEN];
         out[blimp_channels::RUDDER] = self.yaw.step(e_yaw, de_yaw);
         out[blimp_channels::ELEVATOR] = self.altitude.step(e_alt, 0.0);
-        out[blimp_channels::SERVO] = self.servo.step(e_alt, 0.0);
+        let descend = self.descend_mode && errors[blimp_errors::ALTITUDE_ERROR_M] < 0.0;
+        // The adaptation's servo sign belongs to the ascend window; the
+        // descend mode mirrors the original loop (whose signs agree there).
+        let servo_sign = if descend { 1.0 } else { self.adaptation.ascend_servo_sign };
+        out[blimp_channels::SERVO] = self.servo.step(servo_sign * e_alt, 0.0);
         out[blimp_channels::THRUST] = self.velocity.step(e_dist, 0.0);
-        if self.descend_mode && errors[blimp_errors::ALTITUDE_ERROR_M] < 0.0 {
+        if descend {
             out[blimp_channels::SERVO] = -out[blimp_channels::SERVO];
             out[blimp_channels::THRUST] = -out[blimp_channels::THRUST];
-        } else {
-            out[blimp_channels::SERVO] = self.adaptation.ascend_servo(out[blimp_channels::SERVO]);
         }
         out.iter_mut().for_each(|v| *v = v.clamp(-1.0, 1.0));
         out

@@ -217,17 +217,18 @@ pub struct PlantAdaptation {
     /// Factor on the yaw error (degrees) fed to the yaw controller: the
     /// paper's yaw-rate gain over the plant's (same sign: > 0).
     pub yaw_error_scale: f64,
-    /// Reflect the servo command within the ascend window [-1, -0.5]
-    /// (eps -> -1.5 - eps): for a plant whose climb rate grows towards
-    /// eps = -0.5 rather than towards -1 as in the paper's ascend model
-    /// (dz/d eps = -0.77). The window maps onto itself, so clamps and
-    /// anti-windup are unchanged in the controller's coordinates.
-    pub ascend_servo_reflected: bool,
+    /// Sign on the ascend controller's servo deviation from its trim
+    /// (-1: eps = -1 - du instead of -1 + du): -1 for a plant whose climb
+    /// rate grows towards eps = -0.5, where the paper's ascend model
+    /// (dz/d eps = -0.77) has it grow towards -1. The ascend controller's
+    /// servo limits are negated with it, so the anti-windup still sees the
+    /// command actually applied.
+    pub ascend_servo_sign: f64,
 }
 
 impl PlantAdaptation {
     /// The paper's models exactly: no adaptation.
-    pub const PAPER: PlantAdaptation = PlantAdaptation { yaw_error_scale: 1.0, ascend_servo_reflected: false };
+    pub const PAPER: PlantAdaptation = PlantAdaptation { yaw_error_scale: 1.0, ascend_servo_sign: 1.0 };
     /// This project's MuJoCo blimp (README, physics section):
     /// - yaw: -9.7 deg/s per unit rudder at the ascend trim and -10.3 at
     ///   hover against the paper's -20, so the yaw error is doubled (the
@@ -235,22 +236,13 @@ impl PlantAdaptation {
     ///   gain and dead time);
     /// - ascend: d(climb)/d(eps) = +1.33 m/s per unit at the trim (the
     ///   paper: -0.77). With the paper's sign the ascend loop on the
-    ///   simulated input matrix has a pole at +0.24 rad/s; reflected, all
-    ///   poles are stable. The servo map cannot fix this alone: within the
-    ///   window a steeper stick climbs more and flies slower, while the
-    ///   paper's model has eps -> -1 increase both (d(-l)/dt / d eps = -5).
+    ///   simulated input matrix has a pole at +0.24 rad/s; with the servo
+    ///   column negated all poles are stable. The servo map cannot fix this
+    ///   alone: within the window a steeper stick climbs more and flies
+    ///   slower, while the paper's model has eps -> -1 increase both
+    ///   (d(-l)/dt / d eps = -5).
     /// - descend: all signs agree with the paper's model; no change.
-    pub const BLIMPSIM: PlantAdaptation = PlantAdaptation { yaw_error_scale: 2.0, ascend_servo_reflected: true };
-
-    /// The servo command actually sent in ascend mode for the controller's
-    /// `eps` (already within the window).
-    pub fn ascend_servo(&self, eps: f64) -> f64 {
-        if self.ascend_servo_reflected {
-            ASCEND_TRIM.lo[blimp_channels::SERVO] + ASCEND_TRIM.hi[blimp_channels::SERVO] - eps
-        } else {
-            eps
-        }
-    }
+    pub const BLIMPSIM: PlantAdaptation = PlantAdaptation { yaw_error_scale: 2.0, ascend_servo_sign: -1.0 };
 }
 
 impl Default for PlantAdaptation {
@@ -308,7 +300,19 @@ impl HinfBlimp {
     /// The paper's controllers adapted to this project's simulated blimp
     /// ([`PlantAdaptation::BLIMPSIM`]); see [`Self::with_adaptation`].
     pub fn new(d: &PaperDesigns) -> Result<Self> {
-        let (alo, ahi) = deviation_limits(&ASCEND_TRIM);
+        Self::with_plant(d, PlantAdaptation::BLIMPSIM)
+    }
+
+    /// The paper's controllers with an explicit plant adaptation
+    /// ([`PlantAdaptation::PAPER`] runs them exactly as designed).
+    pub fn with_plant(d: &PaperDesigns, adaptation: PlantAdaptation) -> Result<Self> {
+        if !(adaptation.yaw_error_scale.is_finite() && adaptation.yaw_error_scale > 0.0 && adaptation.ascend_servo_sign.abs() == 1.0) {
+            return Err(ControlError::InvalidArgument(format!("plant adaptation {adaptation:?}")));
+        }
+        let (mut alo, mut ahi) = deviation_limits(&ASCEND_TRIM);
+        if adaptation.ascend_servo_sign < 0.0 {
+            (alo[1], ahi[1]) = (-ahi[1], -alo[1]);
+        }
         let (dlo, dhi) = deviation_limits(&DESCEND_TRIM);
         Ok(Self {
             yaw: SaturatedController::new(&d.yaw.kd, &[-1.0], &[1.0])?,
@@ -316,15 +320,8 @@ impl HinfBlimp {
             descend: SaturatedController::new(&d.descend.kd, &dlo, &dhi)?,
             mode: None,
             yaw_sign: 1.0,
-            adaptation: PlantAdaptation::BLIMPSIM,
+            adaptation,
         })
-    }
-
-    /// Replaces the plant adaptation ([`PlantAdaptation::PAPER`] runs the
-    /// controllers exactly as designed).
-    pub fn with_adaptation(mut self, adaptation: PlantAdaptation) -> Self {
-        self.adaptation = adaptation;
-        self
     }
 
     pub fn adaptation(&self) -> PlantAdaptation {
@@ -378,7 +375,8 @@ impl BaseController for HinfBlimp {
         let du = ctrl.step(&[-errors[blimp_errors::PLANAR_DISTANCE_M], dz]);
         let mut out = trim.trim.to_vec();
         out[blimp_channels::ELEVATOR] += du[0];
-        out[blimp_channels::SERVO] += du[1];
+        let servo_sign = if mode == AltitudeMode::Ascend { self.adaptation.ascend_servo_sign } else { 1.0 };
+        out[blimp_channels::SERVO] += servo_sign * du[1];
         out[blimp_channels::THRUST] += du[2];
         // The paper's yaw plant theta' = -20 u_zeta is in degrees per second
         // (full rudder turns the blimp at ~20 deg/s; 20 rad/s would be
@@ -387,9 +385,6 @@ impl BaseController for HinfBlimp {
         out[blimp_channels::RUDDER] = self.yaw.step(&[self.yaw_sign * yaw_error_deg])[0];
         for (c, v) in out.iter_mut().enumerate() {
             *v = v.clamp(trim.lo[c], trim.hi[c]).clamp(-1.0, 1.0);
-        }
-        if mode == AltitudeMode::Ascend {
-            out[blimp_channels::SERVO] = self.adaptation.ascend_servo(out[blimp_channels::SERVO]);
         }
         out
     }
