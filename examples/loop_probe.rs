@@ -1,4 +1,4 @@
-//! Dev probe: the paper's ascend/descend controllers on the simulated
+//! Dev probe: the paper's ascend/descend controllers on a given
 //! blimp's linearised input matrix (integrator plants), for candidate
 //! input adaptations u = M du: closed-loop poles and DC behaviour.
 use blimpsim::control::mixsyn::tracking_loop;
