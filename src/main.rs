@@ -98,21 +98,21 @@ struct FlyArgs {
     #[arg(long)]
     policy: Option<PathBuf>,
     /// Constant mixing factor q in [0, 1] [default: 1 for a base controller alone].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     q: Option<f64>,
     #[arg(long, value_enum, default_value = "coil")]
     trajectory: TrajectoryKind,
     /// Mean wind speed, m/s.
-    #[arg(long = "wind", default_value_t = 0.0)]
+    #[arg(long = "wind", default_value_t = 0.0, allow_negative_numbers = true)]
     wind_mps: f64,
     /// Direction the wind blows toward, degrees counter-clockwise from +x.
-    #[arg(long = "wind-dir", default_value_t = 0.0)]
+    #[arg(long = "wind-dir", default_value_t = 0.0, allow_negative_numbers = true)]
     wind_dir_deg: f64,
     /// Turn off the Dryden turbulence around the mean wind.
     #[arg(long)]
     no_turbulence: bool,
     /// Buoyancy level (1 = neutral; the paper tests 0.93 and 1.07).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     buoyancy: f64,
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -143,8 +143,8 @@ fn run(cli: Cli) -> Result<()> {
             }
         }
         Command::Replay { file, csv, verify, json } => {
-            // Re-running needs the fly pipeline; until it is wired in, --verify is refused.
-            let report = blimpsim::log::replay::run(&file, csv.as_deref(), verify, None)?;
+            let rerun = blimpsim::eval::logged::rerun;
+            let report = blimpsim::log::replay::run(&file, csv.as_deref(), verify, Some(&rerun))?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&report).context("serialising report")?);
             } else {
@@ -198,10 +198,11 @@ fn fly(args: FlyArgs) -> Result<()> {
         seed: args.seed,
         model: model_path(args.model),
     };
-    if args.log.is_some() {
-        anyhow::bail!("--log: MCAP logging is not wired into fly yet");
+    let command_line: Vec<String> = std::env::args().collect();
+    let (report, _) = blimpsim::eval::logged::fly_logged(&opts, command_line, args.log.as_deref(), blimpsim::eval::logged::Keep::FileOnly)?;
+    if let Some(path) = &args.log {
+        eprintln!("log written to {}", path.display());
     }
-    let report = blimpsim::eval::fly::fly(&opts, &mut |_| {})?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report).context("serialising the report")?);
     } else {
@@ -258,6 +259,9 @@ fn bench(model: &std::path::Path, json: bool, rounds: usize) -> Result<()> {
     let options = blimpsim::bench::BenchOptions { rounds, ..Default::default() };
     let bar = progress_bar(rounds as u64, "bench physics");
     blimpsim::bench::physics_figures(&mut report, &model, options, || bar.inc(1)).context("physics benchmark")?;
+    bar.finish_and_clear();
+    let bar = progress_bar((rounds + rounds.min(3)) as u64, "bench env/log");
+    blimpsim::eval::bench::figures(&mut report, &model, options, || bar.inc(1)).context("environment benchmark")?;
     bar.finish_and_clear();
     if json {
         println!("{}", serde_json::to_string_pretty(&report.to_json()).context("serialising the report")?);

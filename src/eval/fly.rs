@@ -174,8 +174,17 @@ impl std::fmt::Display for FlyReport {
     }
 }
 
+/// What a run loop hands its observer for each step.
+pub struct FlyStep<'a> {
+    /// The observation the agent acted on.
+    pub observation: &'a [f64],
+    pub result: &'a StepResult,
+    /// The episode's waypoint list (blimp), indexed by `info.goal_index`.
+    pub waypoints: Option<&'a [[f64; 3]]>,
+}
+
 /// Flies one test episode; `on_step` sees every step (logging, progress).
-pub fn fly(opts: &FlyOptions, on_step: &mut dyn FnMut(&StepResult)) -> Result<FlyReport, FlyError> {
+pub fn fly(opts: &FlyOptions, on_step: &mut dyn FnMut(&FlyStep<'_>)) -> Result<FlyReport, FlyError> {
     opts.validate()?;
     match opts.env {
         EnvKind::Blimp => fly_blimp(opts, on_step),
@@ -184,16 +193,24 @@ pub fn fly(opts: &FlyOptions, on_step: &mut dyn FnMut(&StepResult)) -> Result<Fl
 }
 
 /// Steps with a zero agent action until the episode ends: with q = 1 the
-/// base controller flies alone.
-fn drive(env: &mut dyn Env, seed: u64, on_step: &mut dyn FnMut(&StepResult)) -> Result<(), EnvError> {
-    env.reset(seed)?;
+/// base controller flies alone. `waypoints` reads the episode's list after
+/// the reset.
+fn drive<E: Env>(
+    env: &mut E,
+    seed: u64,
+    waypoints: impl Fn(&E) -> Option<Vec<[f64; 3]>>,
+    on_step: &mut dyn FnMut(&FlyStep<'_>),
+) -> Result<(), EnvError> {
+    let mut observation = env.reset(seed)?;
+    let list = waypoints(env);
     let action = vec![0.0; env.action_space().dim()];
     loop {
-        let r = env.step(&action)?;
-        on_step(&r);
-        if r.done() {
+        let result = env.step(&action)?;
+        on_step(&FlyStep { observation: &observation, result: &result, waypoints: list.as_deref() });
+        if result.done() {
             return Ok(());
         }
+        observation = result.observation;
     }
 }
 
@@ -217,7 +234,7 @@ pub fn blimp_nav_config(opts: &FlyOptions) -> BlimpNavConfig {
     cfg
 }
 
-fn fly_blimp(opts: &FlyOptions, on_step: &mut dyn FnMut(&StepResult)) -> Result<FlyReport, FlyError> {
+fn fly_blimp(opts: &FlyOptions, on_step: &mut dyn FnMut(&FlyStep<'_>)) -> Result<FlyReport, FlyError> {
     let model = Arc::new(Model::from_xml_path(&opts.model)?);
     let blimp = Blimp::new(model, &BlimpConfig::default())?;
     let base = base_controller(opts.env, opts.controller).map_err(FlyError::Controller)?;
@@ -228,7 +245,8 @@ fn fly_blimp(opts: &FlyOptions, on_step: &mut dyn FnMut(&StepResult)) -> Result<
     let mut failure = None;
     let mut sim_time_s = 0.0;
     let mut steps = 0;
-    drive(&mut env, opts.seed, &mut |r| {
+    drive(&mut env, opts.seed, |e| Some(e.task().waypoints().to_vec()), &mut |step| {
+        let r = step.result;
         metrics.add(r.info.distance_m, &r.info.mixed_command);
         steps += 1;
         sim_time_s = r.info.time_s;
@@ -239,7 +257,7 @@ fn fly_blimp(opts: &FlyOptions, on_step: &mut dyn FnMut(&StepResult)) -> Result<
                 _ => {}
             }
         }
-        on_step(r);
+        on_step(step);
     })?;
     let waypoints = env.task().waypoints().to_vec();
     let base = FlyReport {
@@ -284,7 +302,7 @@ fn fly_blimp(opts: &FlyOptions, on_step: &mut dyn FnMut(&StepResult)) -> Result<
     })
 }
 
-fn fly_turtle(opts: &FlyOptions, on_step: &mut dyn FnMut(&StepResult)) -> Result<FlyReport, FlyError> {
+fn fly_turtle(opts: &FlyOptions, on_step: &mut dyn FnMut(&FlyStep<'_>)) -> Result<FlyReport, FlyError> {
     let base = base_controller(opts.env, opts.controller).map_err(FlyError::Controller)?;
     let cfg = TurtleConfig::testing();
     let goals_of = cfg.goals_per_episode.unwrap_or(0);
@@ -292,11 +310,12 @@ fn fly_turtle(opts: &FlyOptions, on_step: &mut dyn FnMut(&StepResult)) -> Result
     let mut acc = TurtleTestAccumulator::default();
     let mut distance_sum = 0.0;
     let mut sim_time_s = 0.0;
-    drive(&mut env, opts.seed, &mut |r| {
+    drive(&mut env, opts.seed, |_| None, &mut |step| {
+        let r = step.result;
         acc.record(&r.info);
         distance_sum += r.info.distance_m;
         sim_time_s = r.info.time_s;
-        on_step(r);
+        on_step(step);
     })?;
     let s = acc.summary();
     let success = s.goals_reached == goals_of;

@@ -3,5 +3,7 @@
 //! This layer sits on top of everything else (env, control, rl); the CLI is
 //! a thin wrapper around it.
 
+pub mod bench;
 pub mod controllers;
 pub mod fly;
+pub mod logged;

@@ -48,8 +48,11 @@ pub struct ReplaySummary {
     pub seed: u64,
     pub q: String,
     pub trajectory: String,
-    /// T: control steps in the log.
+    /// Control steps in the log.
     pub steps: u64,
+    /// The paper's T: blimp, control steps from the `L_FROM_HIT`-th hit on
+    /// (the window `fly` measures; all steps with fewer hits); turtle, all.
+    pub t_steps: u64,
     /// Simulated time of the last step, s.
     pub sim_time_s: f64,
     /// L: mean distance to the active waypoint from the `L_FROM_HIT`-th
@@ -69,13 +72,14 @@ impl fmt::Display for ReplaySummary {
             Some(x) => format!("{x:.digits$}"),
             None => "n/a".to_string(),
         };
-        let rows: [(&str, String); 11] = [
+        let rows: [(&str, String); 12] = [
             ("env", self.env.to_string()),
             ("controller", self.controller.clone()),
             ("seed", self.seed.to_string()),
             ("q", self.q.clone()),
             ("trajectory", self.trajectory.clone()),
-            ("T (control steps)", self.steps.to_string()),
+            ("T (control steps)", self.t_steps.to_string()),
+            ("logged steps", self.steps.to_string()),
             ("sim time [s]", format!("{:.2}", self.sim_time_s)),
             (
                 "L (mean distance) [m]",
@@ -124,9 +128,27 @@ pub fn paper_energy(env: EnvKind, steps: &[StepRecord]) -> Option<f64> {
     })
 }
 
-/// [`summarize_with`] using [`paper_energy`].
+/// [`summarize_with`] using [`paper_energy`], over the measured window
+/// (blimp: from the `L_FROM_HIT`-th hit on, as `fly` measures; turtle: all).
 pub fn summarize(log: &RunLog) -> ReplaySummary {
-    summarize_with(log, &|log: &RunLog| paper_energy(log.metadata.env, &log.steps))
+    summarize_with(log, &|log: &RunLog| {
+        let k0 = measure_from_step(log).unwrap_or(0);
+        let first = log.steps.partition_point(|s| s.step < k0);
+        paper_energy(log.metadata.env, &log.steps[first..])
+    })
+}
+
+/// Blimp: the step of the `L_FROM_HIT`-th waypoint hit; turtle: None (the
+/// whole episode is measured).
+fn measure_from_step(log: &RunLog) -> Option<u64> {
+    if log.metadata.env != EnvKind::Blimp {
+        return None;
+    }
+    log.events
+        .iter()
+        .filter(|e| matches!(e.kind, EventKind::WaypointHit { .. }))
+        .nth(L_FROM_HIT as usize - 1)
+        .map(|e| e.step)
 }
 
 /// The summary with a caller-supplied energy definition.
@@ -151,8 +173,13 @@ pub fn summarize_with(log: &RunLog, energy: &dyn Fn(&RunLog) -> Option<f64>) -> 
         let d: Vec<f64> = log.steps.iter().filter(|s| s.step >= k0).map(|s| s.distance_to_waypoint_m).collect();
         (!d.is_empty()).then(|| d.iter().sum::<f64>() / d.len() as f64)
     });
+    let t_steps = match measure_from_step(log) {
+        Some(k0) => log.steps.iter().filter(|s| s.step >= k0).count() as u64,
+        None => log.steps.len() as u64,
+    };
     let m = &log.metadata;
     ReplaySummary {
+        t_steps,
         env: m.env,
         controller: m.controller.clone(),
         seed: m.seed,

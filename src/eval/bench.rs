@@ -1,0 +1,78 @@
+//! The `blimpsim bench` figures above the physics: environment step rates
+//! (one blimp environment, the vectorised runner on 1 and 2 threads), the
+//! H-infinity synthesis time and the cost of logging a real flight.
+
+use super::controllers::{base_controller, ControllerKind, EnvKind};
+use super::fly::{fly, FlyOptions};
+use super::logged::{fly_logged, Keep};
+use crate::bench::{BenchOptions, BenchReport};
+use crate::env::blimp::{blimp_nav_env, BlimpNavConfig, BlimpNavEnv};
+use crate::env::mixer::{QDistribution, QMode};
+use crate::env::vector::{measure_step_rate, VecEnv};
+use crate::mujoco::Model;
+use crate::physics::{Blimp, BlimpConfig};
+use std::sync::Arc;
+use std::time::Instant;
+
+fn blimp_env(model: &Arc<Model>, cfg: BlimpNavConfig) -> anyhow::Result<BlimpNavEnv<Blimp>> {
+    let blimp = Blimp::new(Arc::clone(model), &BlimpConfig::default())?;
+    let base = base_controller(EnvKind::Blimp, ControllerKind::Hinf).map_err(anyhow::Error::msg)?;
+    Ok(blimp_nav_env(cfg, blimp, base, QDistribution::Const(1.0), QMode::PerEpisode)?)
+}
+
+/// Adds `env_step_per_s` (one blimp environment, H-infinity, 10 Hz control
+/// steps), `env_realtime_factor`, `vec_env_step_per_s_1_thread` /
+/// `_2_threads` (two environments), `synthesis_all_s` and the logging
+/// figures, each the best of `options.rounds`.
+pub fn figures(
+    report: &mut BenchReport,
+    model: &Arc<Model>,
+    options: BenchOptions,
+    mut progress: impl FnMut(),
+) -> anyhow::Result<()> {
+    let training = BlimpNavConfig::training();
+    let steps = ((options.seconds_per_round * 2000.0) as usize).max(200);
+    let (mut one, mut vec1, mut vec2, mut synth_s) = (0.0f64, 0.0f64, 0.0f64, f64::INFINITY);
+    let mut single = VecEnv::new(vec![blimp_env(model, training.clone())?], 1)?;
+    let mut pair1 = VecEnv::new(vec![blimp_env(model, training.clone())?, blimp_env(model, training.clone())?], 1)?;
+    let mut pair2 = VecEnv::new(vec![blimp_env(model, training.clone())?, blimp_env(model, training)?], 2)?;
+    for round in 0..options.rounds {
+        let seed = round as u64;
+        one = one.max(measure_step_rate(&mut single, seed, steps)?);
+        vec1 = vec1.max(measure_step_rate(&mut pair1, seed, steps)?);
+        vec2 = vec2.max(measure_step_rate(&mut pair2, seed, steps)?);
+        synth_s = synth_s.min(crate::control::time_synthesis_s()?);
+        progress();
+    }
+    report.add("env_step_per_s", one, "steps/s");
+    report.add("env_realtime_factor", one * 0.1, "sim s / wall s");
+    report.add("vec_env_step_per_s_1_thread", vec1, "steps/s");
+    report.add("vec_env_step_per_s_2_threads", vec2, "steps/s");
+    report.add("synthesis_all_s", synth_s, "s");
+    report.add_ratio("vec_env_2_threads_over_1", vec2 / vec1);
+
+    // Logging: the same coil flight with and without writing its log.
+    let opts = FlyOptions { model: model.source().to_path_buf(), ..FlyOptions::default() };
+    let dir = std::env::temp_dir().join(format!("blimpsim-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let path = dir.join("bench.mcap");
+    let (mut plain_s, mut logged_s, mut steps_logged) = (f64::INFINITY, f64::INFINITY, 0usize);
+    for _ in 0..options.rounds.min(3) {
+        let t = Instant::now();
+        fly(&opts, &mut |_| {})?;
+        plain_s = plain_s.min(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        let (report, _) = fly_logged(&opts, vec!["blimpsim".into(), "bench".into()], Some(&path), Keep::FileOnly)?;
+        logged_s = logged_s.min(t.elapsed().as_secs_f64());
+        steps_logged = (report.sim_time_s / 0.1).round() as usize;
+        progress();
+    }
+    let bytes = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+    let _ = std::fs::remove_dir_all(&dir);
+    let n = steps_logged.max(1) as f64;
+    report.add("coil_flight_s", plain_s, "s");
+    report.add("coil_flight_logged_s", logged_s, "s");
+    report.add("log_bytes_per_step", bytes as f64 / n, "bytes");
+    report.add_ratio("logging_overhead", (logged_s - plain_s) / plain_s);
+    Ok(())
+}

@@ -1,0 +1,113 @@
+//! Flights recorded as run logs: `fly --log` and the re-run behind
+//! `replay --verify`.
+//!
+//! The log's metadata carries the resolved [`FlyOptions`] as its `config`,
+//! so a log alone is enough to fly the same run again; determinism by seed
+//! makes that re-run reproduce every message bit for bit.
+
+use super::controllers::EnvKind;
+use super::fly::{fly, FlyError, FlyOptions, FlyReport, FlyStep};
+use crate::log::{self, EventKind, EventRecord, FileDigest, RecordBuilder, RunLog, RunLogWriter, RunMetadata};
+use std::path::Path;
+
+#[derive(Debug, thiserror::Error)]
+pub enum LoggedFlyError {
+    #[error(transparent)]
+    Fly(#[from] FlyError),
+    #[error("run log: {0}")]
+    Log(#[from] log::LogError),
+    #[error("the log's configuration is not a blimpsim fly run: {0}")]
+    Config(String),
+}
+
+fn log_env(env: EnvKind) -> log::EnvKind {
+    match env {
+        EnvKind::Blimp => log::EnvKind::Blimp,
+        EnvKind::Turtle => log::EnvKind::Turtle,
+    }
+}
+
+/// The metadata record of a flight: the command line and the whole options.
+pub fn metadata(opts: &FlyOptions, command_line: Vec<String>) -> Result<RunMetadata, LoggedFlyError> {
+    let mut m = RunMetadata::new(command_line, opts.seed, log_env(opts.env), opts.controller.as_str());
+    m.q = opts.q().to_string();
+    m.trajectory = match opts.env {
+        EnvKind::Blimp => serde_json::to_value(opts.trajectory)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default(),
+        EnvKind::Turtle => "random-goals".into(),
+    };
+    if opts.env == EnvKind::Blimp {
+        m.wind_mean_mps = Some(opts.wind_mps);
+        m.buoyancy_level = Some(opts.buoyancy);
+        m.model = Some(FileDigest::of_file(&opts.model)?);
+    }
+    m.config = serde_json::to_value(opts).map_err(|e| LoggedFlyError::Config(e.to_string()))?;
+    Ok(m)
+}
+
+/// Where a flight's records go.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Keep {
+    /// Return the whole run log (for `--verify` and tests).
+    InMemory,
+    /// Only write the file (the returned log holds the metadata alone).
+    FileOnly,
+}
+
+/// Flies `opts`, returning the report and the run log; writes the log to
+/// `path` as it goes when given. On a failure mid-run the file is finished
+/// (everything already written stays readable) before the error returns.
+pub fn fly_logged(
+    opts: &FlyOptions,
+    command_line: Vec<String>,
+    path: Option<&Path>,
+    keep: Keep,
+) -> Result<(FlyReport, RunLog), LoggedFlyError> {
+    let meta = metadata(opts, command_line)?;
+    let mut writer = match path {
+        Some(p) => Some(RunLogWriter::create(p, &meta)?),
+        None => None,
+    };
+    let mut builder = RecordBuilder::new(log_env(opts.env));
+    let mut run = RunLog { metadata: meta, steps: Vec::new(), events: Vec::new(), truncated: false };
+    let mut pending = vec![builder.start_episode()];
+    let mut write_error: Option<log::LogError> = None;
+    let result = fly(opts, &mut |step: &FlyStep<'_>| {
+        let (record, events) = builder.record(&step.result.info, step.observation, step.waypoints);
+        pending.extend(events);
+        if step.result.done() {
+            pending.push(EventRecord { step: record.step, time_s: record.time_s, kind: EventKind::EpisodeEnd });
+        }
+        if let (Some(w), None) = (writer.as_mut(), &write_error) {
+            let written = w.write_step(&record).and_then(|_| pending.iter().try_for_each(|e| w.write_event(e)));
+            if let Err(e) = written {
+                write_error = Some(e);
+            }
+        }
+        if keep == Keep::InMemory {
+            run.steps.push(record);
+            run.events.append(&mut pending);
+        } else {
+            pending.clear();
+        }
+    });
+    let finished = writer.map(|w| w.finish());
+    let report = result?;
+    if let Some(e) = write_error {
+        return Err(e.into());
+    }
+    if let Some(done) = finished {
+        done?;
+    }
+    Ok((report, run))
+}
+
+/// The re-run for `replay --verify`: flies the logged configuration again.
+pub fn rerun(meta: &RunMetadata) -> anyhow::Result<RunLog> {
+    let opts: FlyOptions = serde_json::from_value(meta.config.clone())
+        .map_err(|e| LoggedFlyError::Config(format!("{e} (config: {})", meta.config)))?;
+    let (_, run) = fly_logged(&opts, meta.command_line.clone(), None, Keep::InMemory)?;
+    Ok(run)
+}
