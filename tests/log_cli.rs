@@ -1,5 +1,5 @@
 //! `blimpsim replay` from the command line: summary, JSON, CSV, --verify
-//! refused until re-running is wired in, clear errors on bad files.
+//! refused for logs that are no fly run, clear errors on bad files.
 
 use blimpsim::log::synthetic::write_synthetic;
 use blimpsim::log::*;
@@ -29,7 +29,8 @@ fn replay_prints_the_recomputed_summary() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8(out.stdout).unwrap();
     let expected = summarize(&read_log(&path).unwrap());
-    assert!(text.contains("T (control steps)      1500"), "{text}");
+    assert!(text.contains(&format!("T (control steps)      {}", expected.t_steps)), "{text}");
+    assert!(text.contains("logged steps           1500"), "{text}");
     assert!(text.contains(&format!("{:.4}", expected.energy.unwrap())), "{text}");
     assert!(text.contains(&format!("hits                   {}", expected.hits)), "{text}");
     assert!(text.contains("complete"), "{text}");
@@ -43,12 +44,13 @@ fn replay_prints_the_recomputed_summary() {
 }
 
 #[test]
-fn verify_is_refused_with_a_clear_error_until_rerun_exists() {
+fn verify_of_a_log_that_is_no_fly_run_fails_clearly() {
+    // Synthetic logs carry no `fly` configuration: nothing to re-run.
     let path = good_log("verify.mcap");
     let out = replay(&[path.as_os_str(), "--verify".as_ref()]);
     assert!(!out.status.success(), "--verify must not pass silently");
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("re-running is not available"), "{err}");
+    assert!(err.contains("not a blimpsim fly run"), "{err}");
     assert!(!err.contains("panicked"));
 }
 
