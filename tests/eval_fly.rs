@@ -160,3 +160,13 @@ fn replay_cli_verifies_and_rejects_garbage() {
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("not an MCAP file") && !stderr.contains("panicked"), "{stderr}");
 }
+
+#[test]
+fn turtle_hinf_reaches_all_100_goals_under_the_test_disturbance() {
+    let opts = FlyOptions { env: EnvKind::Turtle, controller: ControllerKind::Hinf, seed: 0, ..FlyOptions::default() };
+    let r = fly(&opts, &mut |_| {}).unwrap();
+    assert_eq!((r.goals, r.goals_of), (Some(100), Some(100)), "{r}");
+    assert!(r.success);
+    // 100 goals in an 11.1 m arena at up to 10 m/s: some thousands of 100 Hz steps.
+    assert!(r.t_steps > 2_000 && r.t_steps < 100 * 2000, "{}", r.t_steps);
+}

@@ -33,16 +33,94 @@ struct Slot<E> {
     episode: u64,
 }
 
-pub struct VecEnv<E: Env> {
-    slots: Vec<Slot<E>>,
+/// Work for the environments of one chunk.
+enum Job {
+    Reset { seed: u64 },
+    Step { base_seed: u64, actions: std::sync::Arc<Vec<Vec<f64>>> },
+}
+
+enum Reply {
+    Reset(Vec<Result<Observation, EnvError>>),
+    Step(Vec<Result<VecStep, EnvError>>),
+}
+
+/// A persistent worker thread owning a contiguous chunk of environments:
+/// one channel round trip per vector step instead of a thread spawn.
+struct Worker {
+    jobs: std::sync::mpsc::Sender<Job>,
+    replies: std::sync::mpsc::Receiver<Reply>,
+    handle: Option<std::thread::JoinHandle<()>>,
+}
+
+fn run_job<E: Env>(slots: &mut [Slot<E>], first_index: usize, job: &Job) -> Reply {
+    let wrap = |i: usize, e: EnvError| EnvError::InVector { index: i, source: Box::new(e) };
+    match job {
+        Job::Reset { seed } => Reply::Reset(
+            slots
+                .iter_mut()
+                .enumerate()
+                .map(|(j, slot)| {
+                    let i = first_index + j;
+                    slot.episode = 0;
+                    slot.env.reset(episode_seed(*seed, i, 0)).map_err(|e| wrap(i, e))
+                })
+                .collect(),
+        ),
+        Job::Step { base_seed, actions } => Reply::Step(
+            slots
+                .iter_mut()
+                .enumerate()
+                .map(|(j, slot)| {
+                    let i = first_index + j;
+                    step_slot(slot, i, *base_seed, &actions[i]).map_err(|e| wrap(i, e))
+                })
+                .collect(),
+        ),
+    }
+}
+
+fn step_slot<E: Env>(slot: &mut Slot<E>, index: usize, base_seed: u64, action: &[f64]) -> Result<VecStep, EnvError> {
+    let r = slot.env.step(action)?;
+    if r.terminated || r.truncated {
+        slot.episode += 1;
+        let obs = slot.env.reset(episode_seed(base_seed, index, slot.episode))?;
+        Ok(VecStep {
+            observation: obs,
+            reward: r.reward,
+            terminated: r.terminated,
+            truncated: r.truncated,
+            info: r.info,
+            final_observation: Some(r.observation),
+        })
+    } else {
+        Ok(VecStep {
+            observation: r.observation,
+            reward: r.reward,
+            terminated: false,
+            truncated: false,
+            info: r.info,
+            final_observation: None,
+        })
+    }
+}
+
+pub struct VecEnv<E: Env + 'static> {
+    /// The first chunk, stepped on the calling thread.
+    local: Vec<Slot<E>>,
+    workers: Vec<Worker>,
+    num_envs: usize,
     threads: usize,
+    observation_space: BoxSpace,
+    action_space: BoxSpace,
+    episodes: Vec<u64>,
     base_seed: u64,
     started: bool,
 }
 
-impl<E: Env> VecEnv<E> {
+impl<E: Env + 'static> VecEnv<E> {
     /// `threads` = 0 uses the available parallelism; it is capped at the
-    /// number of environments.
+    /// number of environments. Environments are split into contiguous
+    /// chunks, one per thread; the calling thread steps the first.
     pub fn new(envs: Vec<E>, threads: usize) -> Result<Self, EnvError> {
         if envs.is_empty() {
             return Err(EnvError::Config("a vectorised runner needs at least one environment".into()));
@@ -56,50 +134,82 @@ impl<E: Env> VecEnv<E> {
         } else {
             threads
         };
-        let threads = threads.min(envs.len()).max(1);
+        let n = envs.len();
+        let threads = threads.min(n).max(1);
+        let chunk = n.div_ceil(threads);
+        let mut slots: Vec<Slot<E>> = envs.into_iter().map(|env| Slot { env, episode: 0 }).collect();
+        let mut chunks = Vec::new();
+        while slots.len() > chunk {
+            let tail = slots.split_off(chunk);
+            chunks.push(std::mem::replace(&mut slots, tail));
+        }
+        chunks.push(slots);
+        let mut chunks = chunks.into_iter();
+        let local = chunks.next().expect("at least one chunk");
+        let mut workers = Vec::new();
+        for (c, mut slots) in chunks.enumerate() {
+            let first_index = (c + 1) * chunk;
+            let (job_tx, job_rx) = std::sync::mpsc::channel::<Job>();
+            let (reply_tx, reply_rx) = std::sync::mpsc::channel::<Reply>();
+            let handle = std::thread::Builder::new()
+                .name(format!("vec-env-{}", c + 1))
+                .spawn(move || {
+                    for job in job_rx {
+                        if reply_tx.send(run_job(&mut slots, first_index, &job)).is_err() {
+                            break;
+                        }
+                    }
+                })
+                .map_err(|e| EnvError::Config(format!("cannot start a worker thread: {e}")))?;
+            workers.push(Worker { jobs: job_tx, replies: reply_rx, handle: Some(handle) });
+        }
+        let threads = 1 + workers.len();
         Ok(Self {
-            slots: envs.into_iter().map(|env| Slot { env, episode: 0 }).collect(),
+            local,
+            workers,
+            num_envs: n,
             threads,
+            observation_space: o,
+            action_space: a,
+            episodes: vec![0; n],
             base_seed: 0,
             started: false,
         })
     }
 
     pub fn num_envs(&self) -> usize {
-        self.slots.len()
+        self.num_envs
     }
     pub fn threads(&self) -> usize {
         self.threads
     }
     pub fn observation_space(&self) -> BoxSpace {
-        self.slots[0].env.observation_space()
+        self.observation_space.clone()
     }
     pub fn action_space(&self) -> BoxSpace {
-        self.slots[0].env.action_space()
-    }
-    pub fn env(&self, index: usize) -> &E {
-        &self.slots[index].env
-    }
-    pub fn env_mut(&mut self, index: usize) -> &mut E {
-        &mut self.slots[index].env
+        self.action_space.clone()
     }
     /// Episodes finished so far by each environment.
     pub fn episodes(&self) -> Vec<u64> {
-        self.slots.iter().map(|s| s.episode).collect()
+        self.episodes.clone()
     }
 
     /// Resets every environment; environment i starts episode 0 with
     /// `episode_seed(seed, i, 0)`.
     pub fn reset(&mut self, seed: u64) -> Result<Vec<Observation>, EnvError> {
         self.base_seed = seed;
-        for s in &mut self.slots {
-            s.episode = 0;
+        self.episodes.iter_mut().for_each(|e| *e = 0);
+        let replies = self.dispatch(Job::Reset { seed })?;
+        let mut out = Vec::with_capacity(self.num_envs);
+        for r in replies {
+            match r {
+                Reply::Reset(v) => out.extend(v),
+                Reply::Step(_) => unreachable!("a reset job answers with observations"),
+            }
         }
-        let out = self.par_map(|i, slot| {
-            slot.env.reset(episode_seed(seed, i, 0))
-        })?;
-        self.started = true;
-        Ok(out)
+        let out: Result<Vec<_>, _> = out.into_iter().collect();
+        self.started = out.is_ok();
+        out
     }
 
     /// Steps every environment with its action; finished episodes are reset
@@ -108,89 +218,67 @@ impl<E: Env> VecEnv<E> {
         if !self.started {
             return Err(EnvError::NeedsReset);
         }
-        if actions.len() != self.slots.len() {
+        if actions.len() != self.num_envs {
             return Err(EnvError::Config(format!(
                 "got {} actions for {} environments",
                 actions.len(),
-                self.slots.len()
+                self.num_envs
             )));
         }
-        let base = self.base_seed;
-        self.par_map(|i, slot| {
-            let r = slot.env.step(&actions[i])?;
-            if r.terminated || r.truncated {
-                slot.episode += 1;
-                let obs = slot.env.reset(episode_seed(base, i, slot.episode))?;
-                Ok(VecStep {
-                    observation: obs,
-                    reward: r.reward,
-                    terminated: r.terminated,
-                    truncated: r.truncated,
-                    info: r.info,
-                    final_observation: Some(r.observation),
-                })
-            } else {
-                Ok(VecStep {
-                    observation: r.observation,
-                    reward: r.reward,
-                    terminated: false,
-                    truncated: false,
-                    info: r.info,
-                    final_observation: None,
-                })
+        let job = Job::Step { base_seed: self.base_seed, actions: std::sync::Arc::new(actions.to_vec()) };
+        let replies = self.dispatch(job)?;
+        let mut out = Vec::with_capacity(self.num_envs);
+        for r in replies {
+            match r {
+                Reply::Step(v) => out.extend(v),
+                Reply::Reset(_) => unreachable!("a step job answers with steps"),
             }
-        })
+        }
+        // The first error (lowest index) wins.
+        let out: Vec<VecStep> = out.into_iter().collect::<Result<_, _>>()?;
+        for (count, s) in self.episodes.iter_mut().zip(&out) {
+            if s.terminated || s.truncated {
+                *count += 1;
+            }
+        }
+        Ok(out)
     }
 
-    /// Runs `f` on every slot, contiguous chunks per thread, results in
-    /// environment order; the first error (lowest index) wins.
-    fn par_map<R: Send>(
-        &mut self,
-        f: impl Fn(usize, &mut Slot<E>) -> Result<R, EnvError> + Sync,
-    ) -> Result<Vec<R>, EnvError> {
-        let n = self.slots.len();
-        let wrap = |i: usize, e: EnvError| EnvError::InVector { index: i, source: Box::new(e) };
-        if self.threads <= 1 {
-            return self
-                .slots
-                .iter_mut()
-                .enumerate()
-                .map(|(i, s)| f(i, s).map_err(|e| wrap(i, e)))
-                .collect();
+    /// Sends `job` to every worker, runs it on the local chunk meanwhile and
+    /// collects the replies in environment order.
+    fn dispatch(&mut self, job: Job) -> Result<Vec<Reply>, EnvError> {
+        let dead = || EnvError::Simulation("a vectorised-runner worker thread died (it panicked)".into());
+        for w in &self.workers {
+            let copy = match &job {
+                Job::Reset { seed } => Job::Reset { seed: *seed },
+                Job::Step { base_seed, actions } => Job::Step { base_seed: *base_seed, actions: actions.clone() },
+            };
+            w.jobs.send(copy).map_err(|_| dead())?;
         }
-        let chunk = n.div_ceil(self.threads);
-        let f = &f;
-        let run_chunk = move |c: usize, slots: &mut [Slot<E>]| {
-            slots
-                .iter_mut()
-                .enumerate()
-                .map(|(j, s)| {
-                    let i = c * chunk + j;
-                    f(i, s).map_err(|e| wrap(i, e))
-                })
-                .collect::<Vec<_>>()
-        };
-        let mut results: Vec<Result<R, EnvError>> = Vec::with_capacity(n);
-        std::thread::scope(|scope| {
-            let mut chunks = self.slots.chunks_mut(chunk).enumerate();
-            // The calling thread steps the first chunk itself: one spawn fewer.
-            let (c0, first) = chunks.next().expect("at least one environment");
-            let handles: Vec<_> = chunks.map(|(c, slots)| scope.spawn(move || run_chunk(c, slots))).collect();
-            results.extend(run_chunk(c0, first));
-            for h in handles {
-                match h.join() {
-                    Ok(v) => results.extend(v),
-                    Err(p) => std::panic::resume_unwind(p),
-                }
+        let mut replies = vec![run_job(&mut self.local, 0, &job)];
+        for w in &self.workers {
+            replies.push(w.replies.recv().map_err(|_| dead())?);
+        }
+        Ok(replies)
+    }
+}
+
+impl<E: Env + 'static> Drop for VecEnv<E> {
+    fn drop(&mut self) {
+        for w in &mut self.workers {
+            // Closing the job channel ends the worker's loop.
+            let (closed, _) = std::sync::mpsc::channel();
+            drop(std::mem::replace(&mut w.jobs, closed));
+            if let Some(h) = w.handle.take() {
+                let _ = h.join();
             }
-        });
-        results.into_iter().collect()
+        }
     }
 }
 
 /// Environment steps per wall-clock second of `vec` over `steps` vector steps
 /// with the zero action (q = 1 flies the base controller), for benchmarks.
-pub fn measure_step_rate<E: Env>(vec: &mut VecEnv<E>, seed: u64, steps: usize) -> Result<f64, EnvError> {
+pub fn measure_step_rate<E: Env + 'static>(vec: &mut VecEnv<E>, seed: u64, steps: usize) -> Result<f64, EnvError> {
     let zero = vec![vec![0.0; vec.action_space().dim()]; vec.num_envs()];
     vec.reset(seed)?;
     let t0 = std::time::Instant::now();
