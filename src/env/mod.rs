@@ -42,6 +42,29 @@ pub use turtle::{turtle_env, TurtleConfig, TurtleEnv, TurtleSim, TurtleTestSumma
 pub use vector::{measure_step_rate, VecEnv, VecStep};
 pub use waypoints::{CoilReport, CoilRunConfig, WaypointTracker};
 
+/// Which vehicle/task: TurtleSim or the blimp.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum EnvKind {
+    Blimp,
+    Turtle,
+}
+
+impl EnvKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            EnvKind::Blimp => "blimp",
+            EnvKind::Turtle => "turtle",
+        }
+    }
+}
+
+impl std::fmt::Display for EnvKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// A base controller (H-infinity, PID, or none) seen by an environment.
 ///
 /// `errors` is the environment's raw error vector (layouts below); the

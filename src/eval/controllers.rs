@@ -4,22 +4,7 @@ use crate::env::BaseController;
 use clap::ValueEnum;
 use serde::{Deserialize, Serialize};
 
-/// Which vehicle/task a run uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum EnvKind {
-    Blimp,
-    Turtle,
-}
-
-impl EnvKind {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            EnvKind::Blimp => "blimp",
-            EnvKind::Turtle => "turtle",
-        }
-    }
-}
+pub use crate::env::EnvKind;
 
 /// The controller of a run: a base controller alone, no base controller, or
 /// a residual agent on top of one.

@@ -20,16 +20,9 @@ pub enum LoggedFlyError {
     Config(String),
 }
 
-fn log_env(env: EnvKind) -> log::EnvKind {
-    match env {
-        EnvKind::Blimp => log::EnvKind::Blimp,
-        EnvKind::Turtle => log::EnvKind::Turtle,
-    }
-}
-
 /// The metadata record of a flight: the command line and the whole options.
 pub fn metadata(opts: &FlyOptions, command_line: Vec<String>) -> Result<RunMetadata, LoggedFlyError> {
-    let mut m = RunMetadata::new(command_line, opts.seed, log_env(opts.env), opts.controller.as_str());
+    let mut m = RunMetadata::new(command_line, opts.seed, opts.env, opts.controller.as_str());
     m.q = opts.q().to_string();
     m.trajectory = match opts.env {
         EnvKind::Blimp => serde_json::to_value(opts.trajectory)
@@ -70,7 +63,7 @@ pub fn fly_logged(
         Some(p) => Some(RunLogWriter::create(p, &meta)?),
         None => None,
     };
-    let mut builder = RecordBuilder::new(log_env(opts.env));
+    let mut builder = RecordBuilder::new(opts.env);
     let mut run = RunLog { metadata: meta, steps: Vec::new(), events: Vec::new(), truncated: false };
     let mut pending = vec![builder.start_episode()];
     let mut write_error: Option<log::LogError> = None;

@@ -8,27 +8,7 @@ use std::fmt;
 use std::path::Path;
 
 /// Which environment produced the run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum EnvKind {
-    Blimp,
-    Turtle,
-}
-
-impl EnvKind {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            EnvKind::Blimp => "blimp",
-            EnvKind::Turtle => "turtle",
-        }
-    }
-}
-
-impl fmt::Display for EnvKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
+pub use crate::env::EnvKind;
 
 /// A file the run depended on (model, policy), pinned by the SHA-256 of its bytes
 /// so that a re-run can refuse to use a file that has changed since.
