@@ -81,7 +81,8 @@ fn a_killed_run_replays_up_to_its_last_complete_chunk() {
         let text = String::from_utf8_lossy(&out.stdout);
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         assert!(text.contains("TRUNCATED"), "{text}");
-        assert!(text.contains(&format!("T (control steps)      {n}")), "{text}");
+        assert!(text.contains(&format!("logged steps           {n}")), "{text}");
+        assert!(text.contains(&format!("T (control steps)      {}", s.t_steps)), "{text}");
         assert_eq!(std::fs::read_to_string(&csv).unwrap().lines().count(), n + 1);
     }
 }
