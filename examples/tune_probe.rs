@@ -13,7 +13,7 @@ fn main() {
     let opts = FlyOptions { controller, wind_mps, buoyancy, seed, ..FlyOptions::default() };
     let n = (every * 10.0).round() as u64;
     let r = fly(&opts, &mut |r| {
-        let i = &r.info;
+        let i = &r.result.info;
         if i.step % n == 0 {
             let p = i.pose.position_m;
             let v = i.velocity_world_mps;
