@@ -52,6 +52,31 @@ struct Worker {
     handle: Option<std::thread::JoinHandle<()>>,
 }
 
+/// How long a waiting side polls before it blocks. Waking a blocked thread
+/// costs ~30 us per hand-over on the VMs this runs on (measured: 66 us per
+/// vector step of two trivial environments on two threads, 1 us on one),
+/// more than a blimp step; a short poll keeps consecutive steps hand-over
+/// free while an idle runner still sleeps.
+const POLL_BEFORE_BLOCKING: std::time::Duration = std::time::Duration::from_micros(200);
+
+/// The next message, polling briefly before blocking; None once the other
+/// side is gone.
+fn receive<T>(rx: &std::sync::mpsc::Receiver<T>) -> Option<T> {
+    let start = std::time::Instant::now();
+    loop {
+        match rx.try_recv() {
+            Ok(v) => return Some(v),
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => return None,
+            Err(std::sync::mpsc::TryRecvError::Empty) => {
+                if start.elapsed() > POLL_BEFORE_BLOCKING {
+                    return rx.recv().ok();
+                }
+                std::hint::spin_loop();
+            }
+        }
+    }
+}
+
 fn run_job<E: Env>(slots: &mut [Slot<E>], first_index: usize, job: &Job) -> Reply {
     let wrap = |i: usize, e: EnvError| EnvError::InVector { index: i, source: Box::new(e) };
     match job {
@@ -154,7 +179,7 @@ impl<E: Env + 'static> VecEnv<E> {
             let handle = std::thread::Builder::new()
                 .name(format!("vec-env-{}", c + 1))
                 .spawn(move || {
-                    for job in job_rx {
+                    while let Some(job) = receive(&job_rx) {
                         if reply_tx.send(run_job(&mut slots, first_index, &job)).is_err() {
                             break;
                         }
@@ -257,7 +282,7 @@ impl<E: Env + 'static> VecEnv<E> {
         }
         let mut replies = vec![run_job(&mut self.local, 0, &job)];
         for w in &self.workers {
-            replies.push(w.replies.recv().map_err(|_| dead())?);
+            replies.push(receive(&w.replies).ok_or_else(dead)?);
         }
         Ok(replies)
     }
