@@ -7,7 +7,7 @@
 
 use super::controllers::EnvKind;
 use super::fly::{fly, FlyError, FlyOptions, FlyReport, FlyStep};
-use crate::log::{self, EventKind, EventRecord, FileDigest, RecordBuilder, RunLog, RunLogWriter, RunMetadata};
+use crate::log::{self, FileDigest, RecordBuilder, RunLog, RunLogWriter, RunMetadata};
 use std::path::Path;
 
 #[derive(Debug, thiserror::Error)]
@@ -71,7 +71,7 @@ pub fn fly_logged(
         let (record, events) = builder.record(&step.result.info, step.observation, step.waypoints);
         pending.extend(events);
         if step.result.done() {
-            pending.push(EventRecord { step: record.step, time_s: record.time_s, kind: EventKind::EpisodeEnd });
+            pending.push(builder.end_episode());
         }
         if let (Some(w), None) = (writer.as_mut(), &write_error) {
             let written = w.write_step(&record).and_then(|_| pending.iter().try_for_each(|e| w.write_event(e)));
