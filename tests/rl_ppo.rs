@@ -217,3 +217,41 @@ fn a_short_turtle_run_improves_its_return() {
     assert!(last > first + 100.0, "returns {ret:?}");
     let _ = std::fs::remove_dir_all(&root);
 }
+
+#[test]
+fn flat_adam_matches_libtorch_adam_and_clips_the_gradient_norm() {
+    use blimpsim::rl::nets::Adam;
+    use tch::nn::{self, OptimizerConfig};
+    // Minimise sum((p - t)^2 * w) with both optimisers from the same start.
+    let start = [0.3f32, -1.2, 2.0, 0.05, -0.7];
+    let target = Tensor::of_slice(&[1.0f32, 0.5, -0.5, 0.0, 2.0]);
+    let weight = Tensor::of_slice(&[1.0f32, 3.0, 0.2, 10.0, 0.5]);
+    let vs = nn::VarStore::new(tch::Device::Cpu);
+    let p_ref = vs.root().var_copy("p", &Tensor::of_slice(&start));
+    let mut reference = nn::Adam::default().build(&vs, 0.05).unwrap();
+    let mut flat = Tensor::of_slice(&start);
+    let mut ours = Adam::new(start.len());
+    for _ in 0..25 {
+        let loss = ((&p_ref - &target).square() * &weight).sum(tch::Kind::Float);
+        reference.backward_step(&loss);
+        let mut grad = tch::no_grad(|| (&flat - &target) * &weight * 2.0);
+        let norm = ours.step(&mut flat, &mut grad, 0.05, 1e9);
+        assert!(norm.is_finite() && norm > 0.0);
+    }
+    let (a, b) = (Vec::<f32>::try_from(&flat).unwrap(), Vec::<f32>::try_from(&p_ref.detach()).unwrap());
+    for (x, y) in a.iter().zip(&b) {
+        assert!((x - y).abs() < 1e-5, "ours {a:?} libtorch {b:?}");
+    }
+    // A clipped first step: Adam's first step is lr * sign(g) whatever the
+    // scale, so the norm reported must be the unclipped one and the moment
+    // the clipped gradient's.
+    let mut flat = Tensor::zeros(&[2], (tch::Kind::Float, tch::Device::Cpu));
+    let mut adam = Adam::new(2);
+    let mut grad = Tensor::of_slice(&[3.0f32, 4.0]);
+    let norm = adam.step(&mut flat, &mut grad, 0.1, 1.0);
+    assert!((norm - 5.0).abs() < 1e-6, "{norm}");
+    let m = Vec::<f32>::try_from(&adam.m).unwrap();
+    assert!((m[0] - 0.1 * 0.6).abs() < 1e-6 && (m[1] - 0.1 * 0.8).abs() < 1e-6, "{m:?}");
+    let p = Vec::<f32>::try_from(&flat).unwrap();
+    assert!((p[0] + 0.1).abs() < 1e-6 && (p[1] + 0.1).abs() < 1e-6, "{p:?}");
+}

@@ -76,6 +76,8 @@ pub struct TrainingSummary {
     pub episode_mode: EpisodeMode,
     pub reward_variant: crate::env::blimp_task::RewardVariant,
     pub blas: Option<String>,
+    /// `OPENBLAS_NUM_THREADS` as the run saw it (the CLI pins it to 1).
+    pub blas_threads: Option<String>,
     pub torch_threads: usize,
     pub final_return: f64,
     pub final_success_rate: f64,
@@ -275,6 +277,7 @@ pub fn train(
         episode_mode: ppo.cfg.episode_mode,
         reward_variant: ppo.cfg.reward_variant,
         blas: crate::rl::blas::live_blas(),
+        blas_threads: std::env::var("OPENBLAS_NUM_THREADS").ok(),
         torch_threads: ppo.cfg.torch_threads,
         final_return: last.map(|m| m.episode_return).unwrap_or(f64::NAN),
         final_success_rate: last.map(|m| m.success_rate).unwrap_or(f64::NAN),

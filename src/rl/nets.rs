@@ -138,8 +138,9 @@ impl Net {
         self.params.last().expect("actor has a log-sigma")
     }
 
-    /// The gradient of every parameter as one flat tensor (zeros where none).
-    pub fn flat_grad(&self) -> Tensor {
+    /// The gradient of every parameter as one flat tensor (zeros where none),
+    /// written into `out` (allocated on first use, then reused).
+    pub fn flat_grad_into(&self, out: &mut Option<Tensor>) -> Tensor {
         let parts: Vec<Tensor> = self
             .params
             .iter()
@@ -152,7 +153,14 @@ impl Net {
                 }
             })
             .collect();
-        Tensor::cat(&parts, 0)
+        match out {
+            Some(buf) => Tensor::cat_out(buf, &parts, 0),
+            None => {
+                let buf = Tensor::cat(&parts, 0);
+                *out = Some(buf.shallow_clone());
+                buf
+            }
+        }
     }
 
     pub fn zero_grad(&mut self) {
@@ -163,10 +171,18 @@ impl Net {
 }
 
 /// Adam on a flat parameter tensor, its state saved with the checkpoint.
+///
+/// Every operation of a step works in place on persistent buffers: a step
+/// on the critic's 276k parameters allocating its temporaries took twice as
+/// long as the critic's forward pass, nearly all of it in page faults on
+/// the fresh megabyte-sized allocations.
 pub struct Adam {
     pub m: Tensor,
     pub v: Tensor,
     pub steps: i64,
+    scratch: Tensor,
+    /// The flat gradient, reused across steps.
+    grad: Option<Tensor>,
 }
 
 pub const ADAM_BETAS: (f64, f64) = (0.9, 0.999);
@@ -175,7 +191,13 @@ pub const ADAM_EPS: f64 = 1e-8;
 impl Adam {
     pub fn new(n: usize) -> Self {
         let z = || Tensor::zeros(&[n as i64], (Kind::Float, tch::Device::Cpu));
-        Self { m: z(), v: z(), steps: 0 }
+        Self { m: z(), v: z(), steps: 0, scratch: z(), grad: None }
+    }
+
+    /// Restores moments read from a checkpoint.
+    pub fn with_moments(m: Tensor, v: Tensor, steps: i64) -> Self {
+        let scratch = m.zeros_like();
+        Self { m, v, steps, scratch, grad: None }
     }
 
     pub fn reset(&mut self) {
@@ -184,22 +206,39 @@ impl Adam {
         self.steps = 0;
     }
 
+    /// One step on `net`'s current gradients; returns the gradient norm
+    /// before clipping.
+    pub fn step_net(&mut self, net: &mut Net, lr: f64, max_norm: f64) -> f64 {
+        let mut grad = net.flat_grad_into(&mut self.grad);
+        self.step(&mut net.flat, &mut grad, lr, max_norm)
+    }
+
     /// Clips `grad` to `max_norm` (total L2 norm) and applies one Adam
-    /// step to `flat`; returns the norm before clipping.
-    pub fn step(&mut self, flat: &mut Tensor, grad: &Tensor, lr: f64, max_norm: f64) -> f64 {
+    /// step to `flat`; returns the norm before clipping. `grad` is used as
+    /// scratch space and left scaled.
+    pub fn step(&mut self, flat: &mut Tensor, grad: &mut Tensor, lr: f64, max_norm: f64) -> f64 {
         tch::no_grad(|| {
             let norm = grad.norm().double_value(&[]);
             let scale = if norm.is_finite() && norm > max_norm { max_norm / (norm + 1e-6) } else { 1.0 };
-            let g = if scale < 1.0 { grad * scale } else { grad.shallow_clone() };
+            if scale < 1.0 {
+                let _ = grad.g_mul_scalar_(scale);
+            }
             self.steps += 1;
             let (b1, b2) = ADAM_BETAS;
             let bc1 = 1.0 - b1.powi(self.steps as i32);
             let bc2 = 1.0 - b2.powi(self.steps as i32);
-            let _ = self.m.lerp_(&g, 1.0 - b1);
+            // m <- b1 m + (1 - b1) g;  v <- b2 v + (1 - b2) g^2
+            let _ = self.m.lerp_(grad, 1.0 - b1);
             let _ = self.v.g_mul_scalar_(b2);
-            let _ = self.v.addcmul_(&(&g * (1.0 - b2)), &g);
-            let denom = (self.v.sqrt() / bc2.sqrt()) + ADAM_EPS;
-            let _ = flat.addcdiv_(&(&self.m * (-lr / bc1)), &denom);
+            let _ = grad.g_mul_scalar_((1.0 - b2).sqrt());
+            let _ = self.v.addcmul_(grad, grad);
+            // p <- p - lr (m / bc1) / (sqrt(v / bc2) + eps), written as
+            // p + m / d with d = -(bc1 / lr) (sqrt(v) / sqrt(bc2) + eps).
+            let _ = self.v.sqrt_out(&self.scratch);
+            let _ = self.scratch.g_div_scalar_(bc2.sqrt());
+            let _ = self.scratch.g_add_scalar_(ADAM_EPS);
+            let _ = self.scratch.g_mul_scalar_(-bc1 / lr);
+            let _ = flat.addcdiv_(&self.m, &self.scratch);
             norm
         })
     }

@@ -842,8 +842,7 @@ impl Ppo {
                 let loss = (v.view([-1]) - ret_t.index_select(0, idx)).square().mean(Kind::Float);
                 self.critic.zero_grad();
                 loss.backward();
-                let g = self.critic.flat_grad();
-                self.critic_opt.step(&mut self.critic.flat, &g, v_lr, cfg.max_grad_norm);
+                self.critic_opt.step_net(&mut self.critic, v_lr, cfg.max_grad_norm);
                 s.value_loss += loss.double_value(&[]);
                 n_v += 1;
             }
@@ -890,8 +889,7 @@ impl Ppo {
                 let loss = &pg - &entropy * cfg.ent_coef;
                 self.actor.zero_grad();
                 loss.backward();
-                let g = self.actor.flat_grad();
-                self.actor_opt.step(&mut self.actor.flat, &g, pi_lr, cfg.max_grad_norm);
+                self.actor_opt.step_net(&mut self.actor, pi_lr, cfg.max_grad_norm);
                 s.policy_loss += pg.double_value(&[]);
                 s.approx_kl += kl;
                 s.entropy += entropy.double_value(&[]);
@@ -1004,12 +1002,16 @@ impl Ppo {
         let (na, nc) = (ppo.actor.shape.num_params(), ppo.critic.shape.num_params());
         ppo.actor = Net::from_flat(ppo.actor.shape.clone(), &get("actor", na)?).map_err(bad)?;
         ppo.critic = Net::from_flat(ppo.critic.shape.clone(), &get("critic", nc)?).map_err(bad)?;
-        ppo.actor_opt.m = Tensor::of_slice(&get("actor_m", na)?);
-        ppo.actor_opt.v = Tensor::of_slice(&get("actor_v", na)?);
-        ppo.critic_opt.m = Tensor::of_slice(&get("critic_m", nc)?);
-        ppo.critic_opt.v = Tensor::of_slice(&get("critic_v", nc)?);
-        ppo.actor_opt.steps = meta.actor_adam_steps;
-        ppo.critic_opt.steps = meta.critic_adam_steps;
+        ppo.actor_opt = Adam::with_moments(
+            Tensor::of_slice(&get("actor_m", na)?),
+            Tensor::of_slice(&get("actor_v", na)?),
+            meta.actor_adam_steps,
+        );
+        ppo.critic_opt = Adam::with_moments(
+            Tensor::of_slice(&get("critic_m", nc)?),
+            Tensor::of_slice(&get("critic_v", nc)?),
+            meta.critic_adam_steps,
+        );
         ppo.normalizer = meta.normalizer;
         ppo.epochs_done = meta.epochs_done;
         ppo.metrics = meta.metrics;
