@@ -92,6 +92,11 @@ enum Command {
         /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,
+        /// Also search held commands for the fastest steady descent at
+        /// buoyancy 1.00 and 1.07 (paper thrust limit 0.4) and 1.07 with full
+        /// thrust: what any controller can get out of the model (~20 s).
+        #[arg(long)]
+        descent: bool,
     },
     /// Train a residual PPO agent (writes checkpoints, metrics.csv, curve.png, training.json, policy.pt).
     Train(TrainArgs),
@@ -254,12 +259,14 @@ enum SweepCommand {
 struct FlyArgs {
     #[arg(long, value_parser = choice(EnvKind::ALL, EnvKind::as_str, |_| None), default_value = "blimp")]
     env: EnvKind,
-    #[arg(long, value_parser = choice(ControllerKind::ALL, ControllerKind::as_str, |_| None), default_value = "hinf")]
+    #[arg(long, value_parser = choice(ControllerKind::ALL, ControllerKind::as_str, |_| None), default_value = "hinf-ppo")]
     controller: ControllerKind,
-    /// Trained policy (for hinf-ppo, pid-ppo, none).
+    /// Trained policy (for hinf-ppo, pid-ppo, none) [default: the bundled
+    /// models/policies/{env}-{controller}].
     #[arg(long)]
     policy: Option<PathBuf>,
-    /// Constant mixing factor q in [0, 1] [default: 1 for a base controller alone].
+    /// Constant mixing factor q in [0, 1] [default: 0.5 with an agent, 1 for a
+    /// base controller alone, 0 for the agent alone].
     #[arg(long, allow_negative_numbers = true)]
     q: Option<f64>,
     #[arg(
@@ -373,7 +380,9 @@ fn run(cli: Cli) -> Result<()> {
         Command::Bench { model, json, rounds } => bench(&model_path(model), json, rounds)?,
         Command::Synth { json } => synth(json)?,
         Command::Fly(args) => fly(args)?,
-        Command::Identify { model, logs, seed, json } => identify(&model_path(model), logs, seed, json)?,
+        Command::Identify { model, logs, seed, json, descent } => {
+            identify(&model_path(model), logs, seed, json, descent)?
+        }
         Command::Train(args) => train(args)?,
         Command::Render(args) => render(args)?,
         Command::Sweep(args) => sweep(args)?,
@@ -381,14 +390,34 @@ fn run(cli: Cli) -> Result<()> {
     Ok(())
 }
 
-fn identify(model: &std::path::Path, logs: Option<PathBuf>, seed: u64, json: bool) -> Result<()> {
+fn identify(model: &std::path::Path, logs: Option<PathBuf>, seed: u64, json: bool, descent: bool) -> Result<()> {
     use blimpsim::eval::identify;
     let logs = logs.unwrap_or_else(identify::default_logs_dir);
     let report = identify::identify(model, &logs, seed)?;
+    let authority = if descent {
+        let m = std::sync::Arc::new(Model::from_xml_path(model)?);
+        let mut rows = Vec::new();
+        for (b, limit) in [(1.0, 0.4), (1.07, 0.4), (1.07, 1.0)] {
+            rows.push(blimpsim::physics::authority::descent_authority(&m, b, limit)?);
+        }
+        rows
+    } else {
+        Vec::new()
+    };
     if json {
-        println!("{}", serde_json::to_string_pretty(&report).context("serialising the report")?);
+        let mut v = serde_json::to_value(&report).context("serialising the report")?;
+        if descent {
+            v["descent_authority"] = serde_json::to_value(&authority).context("serialising the descent search")?;
+        }
+        println!("{}", serde_json::to_string_pretty(&v).context("serialising the report")?);
     } else {
         println!("{report}");
+        if descent {
+            println!("\ndescent authority (best held command, calm air):");
+            for a in &authority {
+                println!("{a}");
+            }
+        }
     }
     if !report.all_pass() {
         anyhow::bail!("the model misses identification criteria against the logged flights");

@@ -49,18 +49,18 @@ fn fly_json_has_the_documented_fields() {
         assert!(v.get(key).is_some(), "missing {key} in {v}");
     }
     assert_eq!(v["env"], "blimp");
-    assert_eq!(v["controller"], "hinf");
-    assert_eq!(v["q"], 1.0);
+    // Plain `fly` is the paper's agent: H-infinity-PPO mixed at q = 0.5.
+    assert_eq!(v["controller"], "hinf-ppo");
+    assert_eq!(v["q"], 0.5);
     let wps = v["waypoints"].as_array().unwrap();
     assert_eq!(wps.len(), 15);
     // Waypoint 2 of the coil: (50 cos(pi/2), 50 sin(pi/2), 106).
     assert!((wps[2][1].as_f64().unwrap() - 50.0).abs() < 1e-9 && (wps[2][2].as_f64().unwrap() - 106.0).abs() < 1e-9);
-    // The summary is consistent with itself: a success means 19 hits within 1200 s.
-    if v["success"] == true {
-        assert_eq!(v["hits"], 19);
-        assert!(v["sim_time_s"].as_f64().unwrap() <= 1200.0);
-        assert!(v["fail_reason"].is_null());
-    }
+    // The bundled agent completes the nominal coil: 19 hits within 1200 s.
+    assert_eq!(v["success"], true, "{v}");
+    assert_eq!(v["hits"], 19);
+    assert!(v["sim_time_s"].as_f64().unwrap() <= 1200.0);
+    assert!(v["fail_reason"].is_null());
 }
 
 #[test]
@@ -154,7 +154,7 @@ fn bad_fly_options_fail_cleanly() {
         (&["fly", "--q", "1.5"], "--q"),
         (&["fly", "--buoyancy", "0"], "--buoyancy"),
         (&["fly", "--wind", "-1"], "--wind"),
-        (&["fly", "--controller", "pid-ppo"], "PPO"), // no blimp PID-PPO policy is bundled
+        (&["fly", "--controller", "pid-ppo", "--policy", "models/policies/turtle-pid-ppo"], "trained for --env turtle"),
         (&["fly", "--controller", "hinf-ppo", "--policy", "/no/such/policy"], "/no/such/policy"),
         (&["fly", "--controller", "warp"], "warp"),
         (&["fly", "--env", "turtle", "--wind", "1"], "blimp only"),

@@ -170,3 +170,27 @@ fn run_all_reports_every_scenario() {
     let wind = json["scenarios"].as_array().unwrap().iter().find(|s| s["name"] == "wind_drift").unwrap();
     assert_eq!(wind["wind_mps"], 1.0);
 }
+
+/// The bound behind the buoyancy-1.07 failures: with the paper protocol's
+/// thrust limit no held command brings a 7 % light blimp down faster than a
+/// few cm/s (the coil's wrap from 142 m back to 100 m would take over
+/// 1200 s), while the full thrust range or neutral buoyancy come down at
+/// more than 1 m/s.
+#[test]
+fn descent_authority_bounds_the_light_blimp() {
+    use blimpsim::physics::authority::{descent_authority, hold};
+    let m = model();
+    let light = descent_authority(&m, 1.07, 0.4).unwrap();
+    assert!((light.excess_lift_n - 0.07 * 110.815145).abs() < 1e-6, "{light}");
+    assert_eq!(light.commands_tried, 225);
+    assert!(light.best.climb_rate_mps > -0.1, "{light}");
+    assert!(light.best.climb_rate_mps <= light.best_reverse.climb_rate_mps + 1e-12);
+    // Reverse thrust tilted down-forward with the nose pushed down is the
+    // best the grid finds; the blimp then flies at ~3 m/s.
+    assert!(light.best.command[3] < 0.0 && light.best.airspeed_mps > 2.0, "{light}");
+    let full = hold(&m, 1.07, [0.0, -1.0, 0.5, -1.0]).unwrap();
+    assert!(full.climb_rate_mps < -1.0, "{full:?}");
+    let neutral = hold(&m, 1.0, [0.0, 0.0, 0.0, -0.4]).unwrap();
+    assert!(neutral.climb_rate_mps < -1.0, "{neutral:?}");
+    assert!(descent_authority(&m, 1.0, 1.5).is_err());
+}

@@ -7,20 +7,21 @@
 //!
 //! Units are SI throughout (m, s, kg, N, rad). World frame: x forward/east,
 //! z up. Body frame: x to the nose, y to port, z up. Command channels and
-//! their meaning: [`actuators`] (rudder zeta > 0 yaws to starboard,
-//! elevator eta > 0 pitches down, servo epsilon: -1 thrust forward, 0 up,
-//! +1 backward; thrust delta reversible).
+//! their meaning: [`actuators`] (the authors' vehicle: rudder zeta > 0 turns
+//! the nose to port, elevator eta > 0 pitches the nose up, servo epsilon:
+//! -1 thrust forward, 0 up, +1 backward; thrust delta reversible).
 //!
 //! Stages, one concept each: [`table`] (coefficients), [`aero`] (surface
 //! forces), [`lamb`] (added-mass matrix), [`added_mass`] (the exact solve),
 //! [`dryden`] (turbulence), [`actuators`] (commands -> servo/motor state),
 //! [`params`] (reading the model), [`blimp`] (the pipeline), [`check`]
-//! (validation scenarios). The trim/linearised response against the paper's
+//! (validation scenarios), [`authority`] (what held commands can do). The trim/linearised response against the paper's
 //! plants is analysis and lives in `eval::linearised`.
 
 pub mod actuators;
 pub mod added_mass;
 pub mod aero;
+pub mod authority;
 pub mod blimp;
 pub mod check;
 pub mod dryden;
