@@ -443,7 +443,7 @@ fn training_variants_are_cached_by_hash_and_the_missing_trainer_is_named() {
     assert_eq!(a, b);
     assert_eq!(a[0], cache.join(specs[0].hash()));
     assert_eq!(std::fs::read_to_string(a[0].join("policy.txt")).unwrap(), "uniform:0,1");
-    assert!(a[0].join("training.json").exists());
+    assert!(a[0].join("sweep-spec.json").exists());
     // The hash follows the content, not the variant's name.
     let mut renamed = specs[0].clone();
     renamed.variant = "other-name".into();
@@ -457,15 +457,19 @@ fn training_variants_are_cached_by_hash_and_the_missing_trainer_is_named() {
     assert!(err.contains("u01") && err.contains("diverged"), "{err}");
     assert_eq!(std::fs::read_dir(&cache).unwrap().count(), 1, "no partial directory left");
 
-    // With the real seam: a variant the trainer cannot take (training in
-    // wind) is a clear error naming it, before any trial.
-    let windy =
-        Sweep::parse(&text.replace("q = \"uniform:0,1\"\n", "q = \"uniform:0,1\"\nwind = true\n"), &dir, None).unwrap();
+    // With the real seam: a PPO override the trainer does not know is a
+    // clear error naming the variant and the key, before any trial.
+    let bad = Sweep::parse(
+        &text.replace("q = \"uniform:0,1\"\n", "q = \"uniform:0,1\"\nppo = { no_such_knob = 1 }\n"),
+        &dir,
+        None,
+    )
+    .unwrap();
     let out = dir.join("o");
     let mut o = opts(&out, 1, None);
     o.trainer = &sweep::training::train_policy;
-    let err = sweep::run(&windy, &o).unwrap_err().to_string();
-    assert!(err.contains("u01") && err.contains("wind") && err.contains("train_policy"), "{err}");
+    let err = sweep::run(&bad, &o).unwrap_err().to_string();
+    assert!(err.contains("u01") && err.contains("no_such_knob"), "{err}");
     assert!(!out.join("results.csv").exists(), "no trial flew");
     // A (fake) trained policy that is not a policy: the flight names it.
     let mut o = opts(&dir.join("o2"), 1, None);
@@ -506,4 +510,31 @@ fn log_dir_writes_a_run_log_per_trial_without_changing_results() {
         let log = blimpsim::log::read_log(dir.join("logs").join(name)).unwrap();
         assert_eq!(log.steps.len(), 2400, "{name}: one record per control step");
     }
+}
+
+/// The real trainer seam carries a variant's training conditions and PPO
+/// overrides into the trained policy's config (a tiny run: one short epoch).
+#[test]
+fn training_variants_reach_the_trainer_with_wind_and_overrides() {
+    let dir = tmp("train-seam");
+    let spec = TrainingSpec::new(
+        blimpsim::eval::controllers::EnvKind::Blimp,
+        blimpsim::eval::controllers::ControllerKind::HinfPpo,
+        "windy",
+        &toml::from_str::<sweep::training::TrainingVariant>(
+            "q = \"const:0.5\"\nwind = true\ntotal_steps = 448\nppo = { epoch_steps = 64, update_epochs = 1 }\n",
+        )
+        .unwrap(),
+    );
+    let out = dir.join("policy");
+    std::fs::create_dir_all(&out).unwrap();
+    sweep::training::train_policy(&spec, &out).unwrap();
+    let config = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    assert!(config.contains("randomize_conditions = \"wind\""), "{config}");
+    assert!(config.contains("epoch_steps = 64") && config.contains("update_epochs = 1"), "{config}");
+    assert!(config.contains("episode_mode = \"cyclic\""), "the blimp default: {config}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("training.json")).unwrap()).unwrap();
+    assert_eq!(json["steps_total"], 448);
+    assert!(out.join("policy.pt").exists());
 }

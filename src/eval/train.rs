@@ -124,8 +124,10 @@ pub fn training_envs(
             nav.reward_variant = cfg.reward_variant;
             nav.failure_penalty = cfg.failure_penalty;
             nav.max_waypoint_distance_m = Some(cfg.envelope_m);
-            if cfg.randomize_conditions {
+            if cfg.randomize_conditions.random_wind() {
                 nav.wind = WindSetting::Random { max_horizontal_mps: 1.0, max_vertical_mps: 0.1, turbulence: true };
+            }
+            if cfg.randomize_conditions.random_buoyancy() {
                 nav.buoyancy = BuoyancySetting::Random { low: 0.9, high: 1.1 };
             }
             for _ in 0..cfg.num_envs {
@@ -135,6 +137,9 @@ pub fn training_envs(
             }
         }
         EnvKind::Turtle => {
+            if cfg.randomize_conditions != crate::rl::ppo::TrainingConditions::Nominal {
+                return Err(TrainError::Option("randomize_conditions applies to the blimp only".into()));
+            }
             let tc = TurtleConfig { terminate_on_success: terminate, ..TurtleConfig::training() };
             for _ in 0..cfg.num_envs {
                 let b = base_controller(env, base)?;

@@ -52,6 +52,74 @@ pub enum EpisodeMode {
     Cyclic,
 }
 
+/// Which flight conditions the blimp's training episodes draw (the paper's
+/// wind ablation and beyond). In TOML: `false` (calm, nominal buoyancy),
+/// `true` (both), `"wind"` or `"buoyancy"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(try_from = "ConditionsRepr", into = "ConditionsRepr")]
+pub enum TrainingConditions {
+    /// Calm air at nominal buoyancy (the paper's recommended training).
+    Nominal,
+    /// A random mean wind per episode (+-1 m/s horizontal, +-0.1 m/s
+    /// vertical) with Dryden turbulence.
+    Wind,
+    /// A random buoyancy level in [0.9, 1.1] per episode.
+    Buoyancy,
+    /// Both.
+    WindAndBuoyancy,
+}
+
+impl TrainingConditions {
+    pub fn random_wind(self) -> bool {
+        matches!(self, Self::Wind | Self::WindAndBuoyancy)
+    }
+    pub fn random_buoyancy(self) -> bool {
+        matches!(self, Self::Buoyancy | Self::WindAndBuoyancy)
+    }
+    pub fn from_flags(wind: bool, buoyancy: bool) -> Self {
+        match (wind, buoyancy) {
+            (false, false) => Self::Nominal,
+            (true, false) => Self::Wind,
+            (false, true) => Self::Buoyancy,
+            (true, true) => Self::WindAndBuoyancy,
+        }
+    }
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(untagged)]
+enum ConditionsRepr {
+    Flag(bool),
+    Name(String),
+}
+
+impl TryFrom<ConditionsRepr> for TrainingConditions {
+    type Error = String;
+    fn try_from(r: ConditionsRepr) -> Result<Self, String> {
+        match r {
+            ConditionsRepr::Flag(b) => Ok(Self::from_flags(b, b)),
+            ConditionsRepr::Name(n) => match n.as_str() {
+                "wind" => Ok(Self::Wind),
+                "buoyancy" => Ok(Self::Buoyancy),
+                other => {
+                    Err(format!("randomize_conditions = \"{other}\": expected false, true, \"wind\" or \"buoyancy\""))
+                }
+            },
+        }
+    }
+}
+
+impl From<TrainingConditions> for ConditionsRepr {
+    fn from(c: TrainingConditions) -> Self {
+        match c {
+            TrainingConditions::Nominal => ConditionsRepr::Flag(false),
+            TrainingConditions::WindAndBuoyancy => ConditionsRepr::Flag(true),
+            TrainingConditions::Wind => ConditionsRepr::Name("wind".into()),
+            TrainingConditions::Buoyancy => ConditionsRepr::Name("buoyancy".into()),
+        }
+    }
+}
+
 /// Every hyperparameter of a training run. Defaults: the paper's table for
 /// the environment ([`PpoConfig::paper`]); `preset = "original"` gives the
 /// authors' stored values ([`PpoConfig::original`]).
@@ -68,8 +136,8 @@ pub struct PpoConfig {
     pub failure_penalty: f64,
     /// Blimp: farther than this from the waypoint fails the episode, m.
     pub envelope_m: f64,
-    /// Blimp: randomise wind (+-1 m/s horizontal) and buoyancy (0.9-1.1) per episode.
-    pub randomize_conditions: bool,
+    /// Blimp: the conditions each episode draws (see [`TrainingConditions`]).
+    pub randomize_conditions: TrainingConditions,
     // --- rollout ---
     pub num_envs: usize,
     /// Steps per environment over the whole run (N_step).
@@ -134,11 +202,18 @@ impl PpoConfig {
         let blimp = env == EnvKind::Blimp;
         Self {
             preset: "paper".into(),
-            episode_mode: EpisodeMode::TerminateOnHit,
+            // The paper ends an episode on the first hit. For the blimp that
+            // pays for lingering: the Delta rule-4 bonus (+10 a step while
+            // agent and controller tilt the servo alike) is worth up to
+            // 10 / (1 - gamma) = 1000 against the 500 of a hit, and the
+            // terminate-on-hit agent learned to delay its hits. Cyclic
+            // waypoints remove that incentive and trained the better blimp
+            // agents (docs/training.md); the turtle keeps the paper's mode.
+            episode_mode: if blimp { EpisodeMode::Cyclic } else { EpisodeMode::TerminateOnHit },
             reward_variant: RewardVariant::Paper,
             failure_penalty: if blimp { -100.0 } else { 0.0 },
             envelope_m: 173.2,
-            randomize_conditions: false,
+            randomize_conditions: TrainingConditions::Nominal,
             num_envs: if blimp { 7 } else { 8 },
             steps_per_env: if blimp { 86_400 } else { 50_000 },
             epoch_steps: if blimp { 1920 } else { 1000 },

@@ -1,6 +1,6 @@
 //! Training variants of the ablation sweeps ("train what they compare"),
 //! cached by a hash of everything that defines them:
-//! `POLICY_CACHE/<hash>/` holds `training.json` (the spec that was hashed)
+//! `POLICY_CACHE/<hash>/` holds `sweep-spec.json` (the spec that was hashed)
 //! and whatever the trainer wrote. A directory appears under its final name
 //! only once training finished (it is trained in `<hash>.partial-<pid>` and
 //! renamed), so an interrupted training is never mistaken for a policy.
@@ -71,7 +71,9 @@ pub struct TrainingSpec {
     pub ppo: toml::Table,
 }
 
-pub const TRAINING_SCHEMA: u32 = 1;
+/// 2: the blimp trains in cyclic episodes by default; wind, random
+/// buoyancy and PPO overrides reach the trainer.
+pub const TRAINING_SCHEMA: u32 = 2;
 
 impl TrainingSpec {
     pub fn new(env: EnvKind, controller: ControllerKind, name: &str, v: &TrainingVariant) -> Self {
@@ -108,23 +110,29 @@ impl TrainingSpec {
 pub type Trainer<'a> = &'a (dyn Fn(&TrainingSpec, &Path) -> Result<(), String> + Sync);
 
 /// The seam to the PPO trainer: `eval::train::train` writing its policy
-/// into `out_dir`, the directory `fly --policy` reads. Calm, nominal
-/// training with the paper's PPO settings is wired; variants that train in
-/// wind, with random buoyancy or with PPO overrides are refused by name
-/// (the trainer's environment options do not carry them yet).
+/// into `out_dir`, the directory `fly --policy` reads. The variant becomes
+/// a trainer config (`requested.toml` in `out_dir`): the paper's settings,
+/// its training conditions (wind, random buoyancy) and its `ppo` overrides,
+/// which the trainer validates (an unknown key is an error naming it).
 pub fn train_policy(spec: &TrainingSpec, out_dir: &Path) -> Result<(), String> {
-    if spec.wind || spec.random_buoyancy || !spec.ppo.is_empty() {
-        return Err(format!(
-            "training variant '{}' needs wind, random buoyancy or PPO overrides, which `blimpsim train` does not \
-             take yet (src/eval/sweep/training.rs train_policy)",
-            spec.variant
-        ));
-    }
     let base = match spec.controller {
         ControllerKind::HinfPpo => ControllerKind::Hinf,
         ControllerKind::PidPpo => ControllerKind::Pid,
         _ => ControllerKind::None,
     };
+    let mut table = spec.ppo.clone();
+    if spec.wind || spec.random_buoyancy {
+        let conditions = crate::rl::ppo::TrainingConditions::from_flags(spec.wind, spec.random_buoyancy);
+        let value = toml::Value::try_from(conditions).map_err(|e| e.to_string())?;
+        table.insert("randomize_conditions".into(), value);
+    }
+    let config = out_dir.join("requested.toml");
+    let text = format!(
+        "# training variant '{}' of a sweep\n{}",
+        spec.variant,
+        toml::to_string(&table).map_err(|e| e.to_string())?
+    );
+    std::fs::write(&config, text).map_err(|e| format!("writing {}: {e}", config.display()))?;
     let envs = if spec.env == EnvKind::Blimp { 7 } else { 8 };
     let opts = crate::eval::train::TrainOptions {
         env: spec.env,
@@ -133,7 +141,7 @@ pub fn train_policy(spec: &TrainingSpec, out_dir: &Path) -> Result<(), String> {
         envs: None,
         steps_per_env: spec.total_steps.map(|t| t / envs),
         seed: spec.seed,
-        config: None,
+        config: Some(config),
         out: out_dir.to_path_buf(),
         resume: false,
         model: crate::physics::default_model_path(),
@@ -171,7 +179,7 @@ pub fn ensure_policies(
                     message,
                 });
             }
-            let meta = partial.join("training.json");
+            let meta = partial.join("sweep-spec.json");
             std::fs::write(&meta, json).map_err(|e| SweepError::io(&meta, e))?;
             if let Err(e) = std::fs::rename(&partial, &dir) {
                 // Another process finished the same spec first: use its policy.
