@@ -238,7 +238,7 @@ fn flat_adam_matches_libtorch_adam_and_clips_the_gradient_norm() {
         let norm = ours.step(&mut flat, &mut grad, 0.05, 1e9);
         assert!(norm.is_finite() && norm > 0.0);
     }
-    let (a, b) = (Vec::<f32>::try_from(&flat).unwrap(), Vec::<f32>::try_from(&p_ref.detach()).unwrap());
+    let (a, b) = (Vec::<f32>::from(&flat), Vec::<f32>::from(&p_ref.detach()));
     for (x, y) in a.iter().zip(&b) {
         assert!((x - y).abs() < 1e-5, "ours {a:?} libtorch {b:?}");
     }
@@ -250,8 +250,8 @@ fn flat_adam_matches_libtorch_adam_and_clips_the_gradient_norm() {
     let mut grad = Tensor::of_slice(&[3.0f32, 4.0]);
     let norm = adam.step(&mut flat, &mut grad, 0.1, 1.0);
     assert!((norm - 5.0).abs() < 1e-6, "{norm}");
-    let m = Vec::<f32>::try_from(&adam.m).unwrap();
+    let m = Vec::<f32>::from(&adam.m);
     assert!((m[0] - 0.1 * 0.6).abs() < 1e-6 && (m[1] - 0.1 * 0.8).abs() < 1e-6, "{m:?}");
-    let p = Vec::<f32>::try_from(&flat).unwrap();
+    let p = Vec::<f32>::from(&flat);
     assert!((p[0] + 0.1).abs() < 1e-6 && (p[1] + 0.1).abs() < 1e-6, "{p:?}");
 }
