@@ -232,9 +232,10 @@ struct SweepArgs {
     /// Where trained policies are cached [default: OUT/policies].
     #[arg(long)]
     policy_cache: Option<PathBuf>,
-    /// Run only these controllers of the file (comma-separated names).
-    #[arg(long, value_delimiter = ',')]
-    controllers: Option<Vec<String>>,
+    /// Run only these controllers of the file (comma-separated names; a
+    /// comma inside parentheses, as in "q=U(0,1)", belongs to the name).
+    #[arg(long, value_parser = controller_names)]
+    controllers: Option<ControllerNames>,
     /// Train the policies the sweep needs, then stop.
     #[arg(long)]
     train_only: bool,
@@ -578,7 +579,7 @@ fn sweep(args: SweepArgs) -> Result<()> {
                 anyhow::bail!("sweep needs CONFIG.toml and --out DIR");
             };
             let mut plan = sweep::config::Sweep::load(&config, args.trials)?;
-            if let Some(names) = &args.controllers {
+            if let Some(ControllerNames(names)) = &args.controllers {
                 sweep::restrict(&mut plan, names)?;
             }
             if args.dry_run {
@@ -688,6 +689,34 @@ fn bench(model: &std::path::Path, json: bool, rounds: usize) -> Result<()> {
         println!("{report}");
     }
     Ok(())
+}
+
+/// Splits `--controllers` on the commas outside parentheses.
+#[derive(Clone, Debug)]
+struct ControllerNames(Vec<String>);
+
+fn controller_names(s: &str) -> Result<ControllerNames, String> {
+    let (mut names, mut current, mut depth) = (Vec::new(), String::new(), 0i32);
+    for c in s.chars() {
+        match c {
+            '(' => depth += 1,
+            ')' => depth -= 1,
+            ',' if depth == 0 => {
+                names.push(std::mem::take(&mut current));
+                continue;
+            }
+            _ => {}
+        }
+        if depth < 0 {
+            return Err(format!("unbalanced ')' in '{s}'"));
+        }
+        current.push(c);
+    }
+    if depth != 0 {
+        return Err(format!("unbalanced '(' in '{s}'"));
+    }
+    names.push(current);
+    Ok(ControllerNames(names.into_iter().map(|n| n.trim().to_string()).collect()))
 }
 
 /// OpenBLAS (pthread) starts its own thread pool when it is loaded, before
