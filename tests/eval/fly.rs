@@ -1,0 +1,252 @@
+//! `blimpsim fly` and its logs: the JSON summary, determinism by seed,
+//! `--log` + `replay --verify` across seeds, controllers and wind, and bad
+//! input on the command line.
+
+use crate::common::blimpsim;
+use blimpsim::eval::controllers::{ControllerKind, EnvKind};
+use blimpsim::eval::fly::{fly, FlyOptions, TrajectoryKind};
+use blimpsim::eval::logged::{fly_logged, rerun, Keep};
+use blimpsim::log::replay::{self, Verification};
+use blimpsim::log::{read_log, summarize};
+use std::path::PathBuf;
+
+fn tmp(name: &str) -> PathBuf {
+    crate::common::tmp_in("blimpsim-eval-fly", name)
+}
+
+/// A short blimp run: random waypoints, 2400 control steps.
+fn random_flight(controller: ControllerKind, seed: u64, wind_mps: f64) -> FlyOptions {
+    FlyOptions { controller, seed, wind_mps, trajectory: TrajectoryKind::Random, ..FlyOptions::default() }
+}
+
+#[test]
+fn fly_json_has_the_documented_fields() {
+    let out = blimpsim().args(["fly", "--json"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "env",
+        "controller",
+        "q",
+        "wind_mps",
+        "buoyancy",
+        "seed",
+        "success",
+        "fail_reason",
+        "hits",
+        "T_steps",
+        "L_m",
+        "E",
+        "sim_time_s",
+        "waypoints",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key} in {v}");
+    }
+    assert_eq!(v["env"], "blimp");
+    // Plain `fly` is the paper's agent: H-infinity-PPO mixed at q = 0.5.
+    assert_eq!(v["controller"], "hinf-ppo");
+    assert_eq!(v["q"], 0.5);
+    let wps = v["waypoints"].as_array().unwrap();
+    assert_eq!(wps.len(), 15);
+    // Waypoint 2 of the coil: (50 cos(pi/2), 50 sin(pi/2), 106).
+    assert!((wps[2][1].as_f64().unwrap() - 50.0).abs() < 1e-9 && (wps[2][2].as_f64().unwrap() - 106.0).abs() < 1e-9);
+    // The bundled agent completes the nominal coil: 19 hits within 1200 s.
+    assert_eq!(v["success"], true, "{v}");
+    assert_eq!(v["hits"], 19);
+    assert!(v["sim_time_s"].as_f64().unwrap() <= 1200.0);
+    assert!(v["fail_reason"].is_null());
+}
+
+#[test]
+fn turtle_json_counts_goals_instead_of_waypoints() {
+    let out = blimpsim().args(["fly", "--env", "turtle", "--controller", "pid", "--json"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["goals_of"], 100);
+    assert!(v.get("waypoints").is_none() && v.get("hits").is_none(), "{v}");
+    assert!(v["goals"].as_u64().unwrap() <= 100);
+}
+
+#[test]
+fn same_seed_same_log_other_seed_other_log() {
+    let opts = random_flight(ControllerKind::Hinf, 4, 0.8);
+    let (_, a) = fly_logged(&opts, vec![], None, Keep::InMemory).unwrap();
+    let (_, b) = fly_logged(&opts, vec![], None, Keep::InMemory).unwrap();
+    assert_eq!(a, b);
+    assert_eq!(a.steps.len(), 2400);
+    let (_, c) = fly_logged(&FlyOptions { seed: 5, ..opts }, vec![], None, Keep::InMemory).unwrap();
+    assert_ne!(a.steps, c.steps, "a different seed draws other waypoints and gusts");
+}
+
+#[test]
+fn logs_reverify_across_seeds_controllers_and_wind() {
+    let cases = [
+        random_flight(ControllerKind::Hinf, 1, 0.0),
+        random_flight(ControllerKind::Pid, 2, 0.5),
+        random_flight(ControllerKind::Hinf, 3, 1.0),
+        FlyOptions { env: EnvKind::Turtle, controller: ControllerKind::Hinf, seed: 9, ..FlyOptions::default() },
+    ];
+    for (k, opts) in cases.iter().enumerate() {
+        let path = tmp(&format!("verify-{k}.mcap"));
+        let (report, kept) = fly_logged(opts, vec!["test".into()], Some(&path), Keep::InMemory).unwrap();
+        let log = read_log(&path).unwrap();
+        assert_eq!(log, kept, "case {k}: the file holds exactly what was flown");
+        assert!(!log.truncated);
+        // The recomputed summary agrees with the flight's own report.
+        let s = summarize(&log);
+        assert_eq!(s.hits as usize, report.hits.or(report.goals).unwrap(), "case {k}");
+        let rerun_fn = |m: &blimpsim::log::RunMetadata| rerun(m).map_err(Into::into);
+        let r = replay::run(&path, None, true, Some(&rerun_fn)).unwrap();
+        assert!(matches!(r.verification, Some(Verification::Identical { .. })), "case {k}: {r}");
+    }
+}
+
+#[test]
+fn verify_catches_a_log_from_another_configuration() {
+    // A log whose configuration says seed 1 but whose steps came from seed 2.
+    let a = random_flight(ControllerKind::Hinf, 1, 0.5);
+    let path = tmp("tampered.mcap");
+    let (_, _) = fly_logged(&FlyOptions { seed: 2, ..a.clone() }, vec![], Some(&path), Keep::FileOnly).unwrap();
+    let mut log = read_log(&path).unwrap();
+    log.metadata.config["seed"] = serde_json::json!(1);
+    log.metadata.seed = 1;
+    let again = rerun(&log.metadata).unwrap();
+    assert!(blimpsim::log::first_difference(&log, &again).is_some());
+}
+
+#[test]
+fn fly_and_replay_agree_on_t_l_e() {
+    // One definition (env::metrics): the flight's report and the summary
+    // recomputed from its log give the same T, L and E.
+    let cases = [
+        ("coil", FlyOptions::default()),
+        ("random waypoints", random_flight(ControllerKind::Hinf, 1, 0.0)),
+        ("turtle", FlyOptions { env: EnvKind::Turtle, controller: ControllerKind::Pid, ..FlyOptions::default() }),
+    ];
+    for (name, opts) in cases {
+        let path = tmp(&format!("tle-{}.mcap", name.replace(' ', "-")));
+        let (report, _) = fly_logged(&opts, vec![], Some(&path), Keep::FileOnly).unwrap();
+        let s = summarize(&read_log(&path).unwrap());
+        // The blimp window starts at the 5th hit: these runs get there.
+        assert!(report.hits.or(report.goals).unwrap() >= 5, "{name}: {report}");
+        assert!(report.t_steps > 100, "{name}: {report}");
+        assert_eq!(s.t_steps, report.t_steps, "{name}: T");
+        let l = s.mean_distance_m.unwrap();
+        assert!((l - report.l_m).abs() < 1e-9, "{name}: L {l} vs {}", report.l_m);
+        let e = s.energy.unwrap();
+        assert!((e - report.e).abs() < 1e-9, "{name}: E {e} vs {}", report.e);
+    }
+    // The plain flight (no logging) gives the same report.
+    let opts = FlyOptions::default();
+    let (logged, _) = fly_logged(&opts, vec![], None, Keep::FileOnly).unwrap();
+    assert_eq!(fly(&opts, &mut |_| {}).unwrap(), logged);
+}
+
+#[test]
+fn bad_fly_options_fail_cleanly() {
+    let cases: &[(&[&str], &str)] = &[
+        (&["fly", "--q", "1.5"], "--q"),
+        (&["fly", "--buoyancy", "0"], "--buoyancy"),
+        (&["fly", "--wind", "-1"], "--wind"),
+        (&["fly", "--controller", "pid-ppo", "--policy", "models/policies/turtle-pid-ppo"], "trained for --env turtle"),
+        (&["fly", "--controller", "hinf-ppo", "--policy", "/no/such/policy"], "/no/such/policy"),
+        (&["fly", "--controller", "warp"], "warp"),
+        (&["fly", "--env", "turtle", "--wind", "1"], "blimp only"),
+        (&["fly", "--steps", "100"], "--trajectory random"),
+        (&["fly", "--model", "/no/such.xml"], "/no/such.xml"),
+        (&["fly", "--log", "/no/such/dir/run.mcap"], "/no/such/dir/run.mcap"),
+    ];
+    for (args, needle) in cases {
+        let out = blimpsim().args(*args).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} should fail");
+        assert!(stderr.contains(needle), "{args:?}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+    }
+}
+
+#[test]
+fn replay_cli_verifies_and_rejects_garbage() {
+    let path = tmp("cli.mcap");
+    let out = blimpsim()
+        .args(["fly", "--env", "turtle", "--controller", "pid", "--log", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = blimpsim().args(["replay", path.to_str().unwrap(), "--verify"]).output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && stdout.contains("verify: OK"), "{stdout}{}", String::from_utf8_lossy(&out.stderr));
+
+    let garbage = tmp("garbage.mcap");
+    std::fs::write(&garbage, b"definitely not an mcap file at all").unwrap();
+    let out = blimpsim().args(["replay", garbage.to_str().unwrap()]).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("not an MCAP file") && !stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn turtle_hinf_reaches_all_100_goals_under_the_test_disturbance() {
+    let opts = FlyOptions { env: EnvKind::Turtle, controller: ControllerKind::Hinf, seed: 0, ..FlyOptions::default() };
+    let r = fly(&opts, &mut |_| {}).unwrap();
+    assert_eq!((r.goals, r.goals_of), (Some(100), Some(100)), "{r}");
+    assert!(r.success);
+    // 100 goals in an 11.1 m arena at up to 10 m/s: some thousands of 100 Hz steps.
+    assert!(r.t_steps > 2_000 && r.t_steps < 100 * 2000, "{}", r.t_steps);
+}
+
+#[test]
+fn a_missing_model_is_one_clear_line_and_writes_no_log() {
+    let log = tmp("missing-model.mcap");
+    let _ = std::fs::remove_file(&log);
+    for with_log in [false, true] {
+        let mut cmd = blimpsim();
+        cmd.args(["fly", "--model", "/nonexistent/blimp-model.xml"]);
+        if with_log {
+            cmd.arg("--log").arg(&log);
+        }
+        let out = cmd.output().unwrap();
+        assert_eq!(out.status.code(), Some(1));
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        let lines: Vec<&str> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+        assert_eq!(lines, ["error: cannot load MuJoCo model /nonexistent/blimp-model.xml: file not found"], "{stderr}");
+    }
+    assert!(!log.exists(), "no log file for a flight that never started");
+}
+
+#[test]
+fn named_choices_parse_print_and_serialise_alike() {
+    fn check<T>(all: &[T], name: fn(T) -> &'static str)
+    where
+        T: Copy + std::fmt::Debug + PartialEq + std::fmt::Display + std::str::FromStr + serde::Serialize,
+        T::Err: std::fmt::Display,
+    {
+        for &k in all {
+            let s = name(k);
+            assert_eq!(k.to_string(), s);
+            assert_eq!(s.parse::<T>().ok(), Some(k), "{s}");
+            assert_eq!(serde_json::to_value(k).unwrap(), serde_json::Value::from(s), "config files use the CLI names");
+        }
+        let err = "no-such-thing".parse::<T>().expect_err("unknown names are rejected");
+        let msg = err.to_string();
+        assert!(msg.contains("'no-such-thing'") && all.iter().all(|&k| msg.contains(name(k))), "{msg}");
+    }
+    check(&EnvKind::ALL, EnvKind::as_str);
+    check(&ControllerKind::ALL, ControllerKind::as_str);
+    check(&TrajectoryKind::ALL, TrajectoryKind::as_str);
+}
+
+#[test]
+fn unknown_choice_values_are_usage_errors_listing_the_choices() {
+    for (flag, listed) in [
+        ("--env", "[possible values: blimp, turtle]"),
+        ("--controller", "[possible values: hinf, pid, none, hinf-ppo, pid-ppo]"),
+        ("--trajectory", "[possible values: coil, random]"),
+    ] {
+        let out = blimpsim().args(["fly", flag, "bogus"]).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{flag}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains(&format!("invalid value 'bogus' for '{flag}")), "{stderr}");
+        assert!(stderr.contains(listed), "{stderr}");
+    }
+}

@@ -1,0 +1,10 @@
+//! PPO: GAE, loss, checkpoints, training runs, the RL-facing environment terms, libtorch smoke.
+//!
+//! One test binary per layer (one link instead of one per file); each file is a module.
+
+#[path = "../common/mod.rs"]
+mod common;
+
+mod env;
+mod ppo;
+mod torch;

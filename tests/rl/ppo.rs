@@ -1,0 +1,254 @@
+//! The PPO agent: GAE and the clipped loss against hand-computed cases, the
+//! per-environment LSTM reset, learning on the turtle, exact resume,
+//! determinism, and clear errors for bad configs and checkpoints.
+
+use blimpsim::env::{EnvKind, QDistribution};
+use blimpsim::eval::controllers::ControllerKind;
+use blimpsim::eval::train::{train, TrainError, TrainOptions};
+use blimpsim::rl::ppo::{clipped_surrogate, gae, Ppo, PpoConfig, RunInfo};
+use std::path::{Path, PathBuf};
+use tch::Tensor;
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() < 1e-9
+}
+
+#[test]
+fn gae_matches_a_hand_computed_case() {
+    // gamma 0.9, lambda 0.8: gamma * lambda = 0.72.
+    let r = [1.0, 2.0, 3.0];
+    let v = [0.5, 1.0, 1.5];
+    // One episode ending in a termination (next value 0).
+    let (a, ret) = gae(&r, &v, &[1.0, 1.5, 0.0], &[false, false, true], 0.9, 0.8);
+    // delta2 = 3 - 1.5 = 1.5; delta1 = 2 + 0.9 * 1.5 - 1 = 2.35; delta0 = 1 + 0.9 - 0.5 = 1.4
+    assert!(close(a[2], 1.5) && close(a[1], 2.35 + 0.72 * 1.5) && close(a[0], 1.4 + 0.72 * 3.43), "{a:?}");
+    assert!(close(ret[0], a[0] + 0.5) && close(ret[2], 3.0));
+    // A truncation after step 1 bootstraps V = 2 and cuts the lambda-chain.
+    let (a, _) = gae(&r, &v, &[1.0, 2.0, 0.0], &[false, true, true], 0.9, 0.8);
+    assert!(close(a[1], 2.0 + 0.9 * 2.0 - 1.0) && close(a[2], 1.5), "{a:?}");
+    assert!(close(a[0], 1.4 + 0.72 * 2.8), "{a:?}");
+}
+
+#[test]
+fn clipped_surrogate_matches_a_hand_case() {
+    let ratio = Tensor::of_slice(&[0.5f32, 1.5, 1.0]);
+    let adv = Tensor::of_slice(&[1.0f32, 1.0, -2.0]);
+    // min(0.5, 0.8) = 0.5; min(1.5, 1.2) = 1.2; min(-2, -2) = -2: mean -0.1.
+    let (loss, frac) = clipped_surrogate(&ratio, &adv, 0.2);
+    assert!((loss.double_value(&[]) - 0.1).abs() < 1e-6, "{}", loss.double_value(&[]));
+    assert!((frac.double_value(&[]) - 2.0 / 3.0).abs() < 1e-6);
+    // A negative advantage with a large ratio is not clipped (pessimistic bound).
+    let (loss, _) = clipped_surrogate(&Tensor::of_slice(&[2.0f32]), &Tensor::of_slice(&[-1.0f32]), 0.2);
+    assert!((loss.double_value(&[]) - 2.0).abs() < 1e-6);
+}
+
+fn turtle_run() -> RunInfo {
+    RunInfo { env: "turtle".into(), base: "none".into(), q_dist: "const:0".into(), seed: 3, obs_dim: 5, act_dim: 2 }
+}
+
+#[test]
+fn lstm_state_resets_per_environment() {
+    let ppo = Ppo::new(PpoConfig::paper(EnvKind::Turtle), turtle_run()).unwrap();
+    let obs: Vec<f32> = vec![0.3, -0.2, 0.1, 0.5, 0.0, -0.4, 0.6, -0.1, 0.2, 0.0];
+    let mut state = ppo.zero_state(2);
+    let first = ppo.policy_step(&obs, &mut state, None);
+    let second = ppo.policy_step(&obs, &mut state, None);
+    // The state carries: the same observation gives another action.
+    assert!(first.mean[2..] != second.mean[2..]);
+    let before = state.h_pi.clone();
+    state.reset_env(1);
+    let h = ppo.cfg.actor_lstm;
+    assert_eq!(state.h_pi[..h], before[..h], "environment 0 keeps its state");
+    assert!(state.h_pi[h..].iter().all(|&v| v == 0.0) && state.c_v.iter().skip(ppo.cfg.critic_lstm).all(|&v| v == 0.0));
+    let third = ppo.policy_step(&obs, &mut state, None);
+    // Environment 1 starts over (its first action again); environment 0 goes on.
+    assert_eq!(third.mean[2..], first.mean[2..]);
+    assert!(third.mean[..2] != first.mean[..2] && third.mean[..2] != second.mean[..2]);
+}
+
+fn tmp(name: &str) -> PathBuf {
+    crate::common::fresh_dir("blimpsim-rl", name)
+}
+
+fn write_config(dir: &Path, text: &str) -> PathBuf {
+    let p = dir.join("ppo.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn opts(out: &Path, config: Option<PathBuf>, steps: u64) -> TrainOptions {
+    TrainOptions {
+        env: EnvKind::Turtle,
+        base: ControllerKind::None,
+        q_dist: QDistribution::Const(0.0),
+        envs: None,
+        steps_per_env: Some(steps),
+        seed: 5,
+        config,
+        out: out.to_path_buf(),
+        resume: false,
+        model: blimpsim::physics::default_model_path(),
+    }
+}
+
+const SMALL: &str =
+    "num_envs = 2\nepoch_steps = 64\nupdate_epochs = 2\nminibatch_size = 32\nnormalize_observations = true\n";
+
+/// metrics.csv without its wall-clock column.
+fn metrics_without_time(dir: &Path) -> Vec<String> {
+    std::fs::read_to_string(dir.join("metrics.csv"))
+        .unwrap()
+        .lines()
+        .map(|l| l.rsplit_once(',').unwrap().0.to_string())
+        .collect()
+}
+
+#[test]
+fn resume_continues_exactly_and_same_seed_repeats() {
+    let root = tmp("resume");
+    let cfg = write_config(&root, SMALL);
+    let straight = root.join("straight");
+    train(&opts(&straight, Some(cfg.clone()), 192), |_, _, _| {}).unwrap();
+    let again = root.join("again");
+    train(&opts(&again, Some(cfg.clone()), 192), |_, _, _| {}).unwrap();
+    assert_eq!(metrics_without_time(&straight), metrics_without_time(&again), "same seed, same metrics");
+
+    let split = root.join("split");
+    train(&opts(&split, Some(cfg.clone()), 64), |_, _, _| {}).unwrap();
+    let mut o = opts(&split, Some(cfg.clone()), 192);
+    o.resume = true;
+    train(&o, |_, _, _| {}).unwrap();
+    let m = metrics_without_time(&split);
+    assert_eq!(m.len(), 4, "header + 3 epochs");
+    assert_eq!(m, metrics_without_time(&straight), "resumed run equals the straight run");
+    let a = std::fs::read(straight.join("policy.pt")).unwrap();
+    let b = std::fs::read(split.join("policy.pt")).unwrap();
+    let pa = blimpsim::rl::Policy::load(&straight).unwrap();
+    let pb = blimpsim::rl::Policy::load(&split).unwrap();
+    let mut ga = blimpsim::rl::PolicyAgent::new(std::sync::Arc::new(pa));
+    let mut gb = blimpsim::rl::PolicyAgent::new(std::sync::Arc::new(pb));
+    assert_eq!(ga.act(&[0.1, 0.2, 0.3, 0.4, 0.5]), gb.act(&[0.1, 0.2, 0.3, 0.4, 0.5]));
+    assert!(!a.is_empty() && !b.is_empty());
+
+    // Any other change of config is refused, naming the key.
+    let changed = write_config(&root, &format!("{SMALL}clip_coef = 0.3\n"));
+    let mut o = opts(&split, Some(changed), 256);
+    o.resume = true;
+    let e = train(&o, |_, _, _| {}).unwrap_err().to_string();
+    assert!(e.contains("clip_coef") && e.contains("cannot resume"), "{e}");
+    // A new run into a used directory is refused, not overwritten.
+    let e = train(&opts(&split, Some(cfg), 192), |_, _, _| {}).unwrap_err().to_string();
+    assert!(e.contains("--resume"), "{e}");
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn bad_configs_give_clear_errors() {
+    let root = tmp("badcfg");
+    let err = |text: &str| PpoConfig::from_toml_str(EnvKind::Blimp, text, "x.toml").unwrap_err().to_string();
+    let e = err("clip_ratio = 0.5\n");
+    assert!(e.contains("x.toml") && e.contains("clip_ratio"), "unknown key named: {e}");
+    let e = err("gamma = \"high\"\n");
+    assert!(e.contains("gamma") || e.contains("invalid type"), "{e}");
+    let e = err("preset = \"fancy\"\n");
+    assert!(e.contains("preset"), "{e}");
+    let e = err("minibatch_size = 0\n");
+    assert!(e.contains("minibatch_size"), "{e}");
+    let e = err("gamma = [1\n");
+    assert!(e.contains("x.toml"), "{e}");
+    // The original preset carries the authors' stored values.
+    let o = PpoConfig::from_toml_str(EnvKind::Blimp, "preset = \"original\"\n", "o.toml").unwrap();
+    assert_eq!((o.clip_coef, o.target_kl), (0.5, 0.02));
+    let p = PpoConfig::from_toml_str(EnvKind::Blimp, "", "p.toml").unwrap();
+    assert_eq!(p, PpoConfig::paper(EnvKind::Blimp));
+    // Through `train`: the error names the file.
+    let cfg = write_config(&root, "learning_rate = 1\n");
+    let e = train(&opts(&root.join("run"), Some(cfg), 64), |_, _, _| {}).unwrap_err();
+    assert!(matches!(e, TrainError::Ppo(_)) && e.to_string().contains("ppo.toml"), "{e}");
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn bad_checkpoints_give_clear_errors() {
+    let root = tmp("badckpt");
+    let missing = Ppo::load_checkpoint(&root.join("none.pt")).err().unwrap().to_string();
+    assert!(missing.contains("none.pt") && missing.contains("no such file"), "{missing}");
+    let junk = root.join("junk.pt");
+    std::fs::write(&junk, b"this is not a checkpoint").unwrap();
+    let e = Ppo::load_checkpoint(&junk).err().unwrap().to_string();
+    assert!(e.contains("junk.pt") && e.contains("not a readable checkpoint"), "{e}");
+    // A real checkpoint cut in half.
+    let cfg = write_config(&root, SMALL);
+    let run = root.join("run");
+    train(&opts(&run, Some(cfg.clone()), 64), |_, _, _| {}).unwrap();
+    let bytes = std::fs::read(run.join("checkpoint.pt")).unwrap();
+    let cut = root.join("cut.pt");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let e = Ppo::load_checkpoint(&cut).err().unwrap().to_string();
+    assert!(e.contains("cut.pt"), "{e}");
+    // A resume without a checkpoint says so.
+    let mut o = opts(&root.join("empty"), Some(cfg), 64);
+    o.resume = true;
+    let e = train(&o, |_, _, _| {}).unwrap_err().to_string();
+    assert!(e.contains("checkpoint.pt") && e.contains("no such file"), "{e}");
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+/// Five epochs of the paper's turtle setup (8 x 1000 steps per epoch, pure
+/// agent) with the learning rates of the first epochs of a 50-epoch run
+/// (`lr_final = 5e-5`: a 5-epoch run would otherwise decay them 10x faster).
+/// Measured at paper scale (seed 0, one libtorch thread) the mean return went
+/// from about -640 (epochs 0-1) to about -430 (epochs 3-4).
+#[test]
+fn a_short_turtle_run_improves_its_return() {
+    let root = tmp("learn");
+    let cfg = write_config(&root, "lr_final = 5e-5\n");
+    let mut o = opts(&root.join("run"), Some(cfg), 5000);
+    o.seed = 0;
+    let s = train(&o, |_, _, _| {}).unwrap();
+    assert_eq!(s.epochs, 5);
+    let text = std::fs::read_to_string(root.join("run/metrics.csv")).unwrap();
+    let ret: Vec<f64> = text.lines().skip(1).map(|l| l.split(',').nth(2).unwrap().parse().unwrap()).collect();
+    let first = (ret[0] + ret[1]) / 2.0;
+    let last = (ret[3] + ret[4]) / 2.0;
+    assert!(last > first + 100.0, "returns {ret:?}");
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn flat_adam_matches_libtorch_adam_and_clips_the_gradient_norm() {
+    use blimpsim::rl::nets::Adam;
+    use tch::nn::{self, OptimizerConfig};
+    // Minimise sum((p - t)^2 * w) with both optimisers from the same start.
+    let start = [0.3f32, -1.2, 2.0, 0.05, -0.7];
+    let target = Tensor::of_slice(&[1.0f32, 0.5, -0.5, 0.0, 2.0]);
+    let weight = Tensor::of_slice(&[1.0f32, 3.0, 0.2, 10.0, 0.5]);
+    let vs = nn::VarStore::new(tch::Device::Cpu);
+    let p_ref = vs.root().var_copy("p", &Tensor::of_slice(&start));
+    let mut reference = nn::Adam::default().build(&vs, 0.05).unwrap();
+    let mut flat = Tensor::of_slice(&start);
+    let mut ours = Adam::new(start.len());
+    for _ in 0..25 {
+        let loss = ((&p_ref - &target).square() * &weight).sum(tch::Kind::Float);
+        reference.backward_step(&loss);
+        let mut grad = tch::no_grad(|| (&flat - &target) * &weight * 2.0);
+        let norm = ours.step(&mut flat, &mut grad, 0.05, 1e9);
+        assert!(norm.is_finite() && norm > 0.0);
+    }
+    let (a, b) = (Vec::<f32>::from(&flat), Vec::<f32>::from(&p_ref.detach()));
+    for (x, y) in a.iter().zip(&b) {
+        assert!((x - y).abs() < 1e-5, "ours {a:?} libtorch {b:?}");
+    }
+    // A clipped first step: Adam's first step is lr * sign(g) whatever the
+    // scale, so the norm reported must be the unclipped one and the moment
+    // the clipped gradient's.
+    let mut flat = Tensor::zeros(&[2], (tch::Kind::Float, tch::Device::Cpu));
+    let mut adam = Adam::new(2);
+    let mut grad = Tensor::of_slice(&[3.0f32, 4.0]);
+    let norm = adam.step(&mut flat, &mut grad, 0.1, 1.0);
+    assert!((norm - 5.0).abs() < 1e-6, "{norm}");
+    let m = Vec::<f32>::from(&adam.m);
+    assert!((m[0] - 0.1 * 0.6).abs() < 1e-6 && (m[1] - 0.1 * 0.8).abs() < 1e-6, "{m:?}");
+    let p = Vec::<f32>::from(&flat);
+    assert!((p[0] + 0.1).abs() < 1e-6 && (p[1] + 0.1).abs() < 1e-6, "{p:?}");
+}
