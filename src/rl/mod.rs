@@ -1,7 +1,8 @@
 //! The residual PPO agent on tch (libtorch 1.13).
 //!
-//! - [`ppo`] - the config, GAE, the clipped loss, rollouts and updates,
-//!   checkpoints (one readable file, CleanRL style).
+//! - [`ppo`] - the config, GAE, the clipped loss, rollouts and updates
+//!   (one readable file, CleanRL style).
+//! - [`checkpoint`] - saving and restoring the full training state.
 //! - [`nets`] - the recurrent actor and critic, flat parameters, Adam.
 //! - [`policy`] - trained policies for deployment (fly, sweeps).
 //! - [`bench`] - the `blimpsim bench` PPO figures.
@@ -9,6 +10,7 @@
 
 pub mod bench;
 pub mod blas;
+pub mod checkpoint;
 pub mod nets;
 pub mod policy;
 pub mod ppo;
