@@ -14,10 +14,19 @@
 //! 5. `fwd_actuation` (MuJoCo): the servo forces.
 //! 6. added mass: the exact solve (added_mass.rs) -> qfrc_applied.
 //! 7. `step2` (MuJoCo): integrates exactly that acceleration.
+//!
+//! Here: construction, reset and the step pipeline; the wind stage in
+//! `wind.rs`, the force stage in `forces.rs`, the state snapshot and
+//! read-only views in `readout.rs`.
+
+mod forces;
+mod readout;
+mod wind;
+
+use wind::check_wind;
 
 use super::actuators::{clamp_command, ActuatorState, Targets};
-use super::added_mass::{cross, mul, mul_t, sub, AddedMassSolver, AddedMassTerms};
-use super::aero::{axial_drag, bluff_drag, crossflow_drag};
+use super::added_mass::{AddedMassSolver, AddedMassTerms};
 use super::dryden::{Dryden, DrydenParams};
 use super::lamb::{spheroid_volume_m3, AddedMass};
 use super::params::{check_solver_preconditions, BlimpParams, PartIds};
@@ -121,30 +130,9 @@ pub fn default_model_path() -> PathBuf {
     }
 }
 
-fn mix_seed(a: u64, b: u64) -> u64 {
-    // splitmix64 of a combination: nearby seeds give unrelated streams.
-    let mut z = a ^ b.rotate_left(32) ^ 0x9E37_79B9_7F4A_7C15;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
 fn check_buoyancy(b: f64) -> Result<(), PhysicsError> {
     if !(b.is_finite() && b > 0.0 && b <= 2.0) {
         return Err(PhysicsError::InvalidConfig(format!("buoyancy_level must be in (0, 2], got {b}")));
-    }
-    Ok(())
-}
-
-fn check_wind(w: &WindConfig) -> Result<(), PhysicsError> {
-    if w.mean_mps.iter().any(|x| !x.is_finite()) {
-        return Err(PhysicsError::InvalidConfig(format!("wind mean_mps must be finite, got {:?}", w.mean_mps)));
-    }
-    if w.mean_mps.iter().map(|x| x * x).sum::<f64>().sqrt() > 30.0 {
-        return Err(PhysicsError::InvalidConfig(format!(
-            "wind mean_mps {:?} is beyond 30 m/s: far outside what the blimp model is meant for",
-            w.mean_mps
-        )));
     }
     Ok(())
 }
@@ -260,87 +248,6 @@ impl Blimp {
         Ok(())
     }
 
-    /// The filtered gust starts on the raw gust, at rest (the stationary
-    /// draw of the Dryden state is the gust the vehicle is already in).
-    fn start_gust_filter(&mut self) {
-        let t = self.data.time_s();
-        self.gust_filtered_world = self.gust_world(t);
-        self.gust_accel_world = [0.0; 3];
-        self.wind_world = add3(self.wind.mean_mps, self.gust_filtered_world);
-    }
-
-    /// Gust penetration: the hull averages the gust over its length, a
-    /// first-order lag of time constant length / airspeed; the filtered
-    /// gust's exact rate drives the gust's inertial force.
-    fn advance_gust_filter(&mut self, dt_s: f64) {
-        let t = self.data.time_s();
-        let raw = self.gust_world(t);
-        let tau = 2.0 * self.params.hull_semi_axes_m[0] / self.penetration_speed_mps();
-        let k = 1.0 - (-dt_s / tau).exp();
-        for ((filtered, accel), raw) in self.gust_filtered_world.iter_mut().zip(&mut self.gust_accel_world).zip(raw) {
-            *filtered += (raw - *filtered) * k;
-            *accel = (raw - *filtered) / tau;
-        }
-        self.wind_world = add3(self.wind.mean_mps, self.gust_filtered_world);
-    }
-
-    /// Airspeed that turns the gusts' spatial scales into time, m/s.
-    fn penetration_speed_mps(&self) -> f64 {
-        let qvel = self.data.qvel();
-        let air = sub([qvel[0], qvel[1], qvel[2]], self.wind_world);
-        norm3(air).max(self.params.dryden_min_airspeed_mps)
-    }
-
-    /// MIL-F-8785C's parameters at the current altitude and airspeed.
-    fn dryden_params_now(&self) -> DrydenParams {
-        DrydenParams::low_altitude(
-            self.data.qpos()[2],
-            self.w20(),
-            self.penetration_speed_mps(),
-            self.params.dryden_altitude_range_m,
-        )
-    }
-
-    /// A fresh gust stream (seeded by the wind and reset seeds) with the
-    /// parameters of the current state.
-    fn restart_turbulence(&mut self) {
-        let dp = self.dryden_params_now();
-        let sample_s = self.params.dryden_sample_s;
-        self.dryden = Dryden::new(dp, sample_s, mix_seed(self.wind.seed, self.reset_seed));
-        let t = self.data.time_s();
-        let g0 = self.dryden.normalized();
-        let g1 = self.dryden.step_normalized();
-        self.gust_samples = [(t, g0), (t + sample_s, g1)];
-    }
-
-    /// The gust at time `t_s` (linear between the fixed-clock samples);
-    /// zero when turbulence is off.
-    fn gust_at(&mut self, t_s: f64) -> [f64; 3] {
-        if !self.wind.turbulence {
-            return [0.0; 3];
-        }
-        let sample_s = self.params.dryden_sample_s;
-        while t_s > self.gust_samples[1].0 {
-            // MIL-F-8785C's scales and intensities follow the altitude, and
-            // its time scale the airspeed: retune at every sample.
-            let dp = self.dryden_params_now();
-            self.dryden.retune(dp);
-            let next = self.dryden.step_normalized();
-            self.gust_samples = [self.gust_samples[1], (self.gust_samples[1].0 + sample_s, next)];
-        }
-        let [(t0, g0), (t1, g1)] = self.gust_samples;
-        let a = ((t_s - t0) / (t1 - t0)).clamp(0.0, 1.0);
-        let s = self.dryden.params().sigma_mps;
-        std::array::from_fn(|i| s[i] * (g0[i] + a * (g1[i] - g0[i])))
-    }
-
-    /// MIL-F-8785C's W20 (wind at 20 ft), the turbulence severity: set on
-    /// its own, or by default the horizontal mean wind speed (the original's
-    /// rule).
-    fn w20(&self) -> f64 {
-        self.wind.turbulence_w20_mps.unwrap_or_else(|| self.wind.mean_mps[0].hypot(self.wind.mean_mps[1]))
-    }
-
     /// Scales the lift: 1.0 nominal (neutral), 0.93 heavy, 1.07 light.
     pub fn set_buoyancy_level(&mut self, b: f64) -> Result<(), PhysicsError> {
         check_buoyancy(b)?;
@@ -350,27 +257,6 @@ impl Blimp {
 
     pub fn buoyancy_level(&self) -> f64 {
         self.buoyancy_level
-    }
-
-    /// Changes the wind. The turbulence intensity follows the new mean; a
-    /// new seed restarts the gust stream, the same seed continues it.
-    pub fn set_wind(&mut self, wind: WindConfig) -> Result<(), PhysicsError> {
-        check_wind(&wind)?;
-        let reseed = wind.seed != self.wind.seed;
-        self.wind = wind;
-        if reseed {
-            self.restart_turbulence();
-        } else {
-            // Same stream: only the intensity changes.
-            let dp = self.dryden_params_now();
-            self.dryden.set_sigma(dp.sigma_mps);
-        }
-        self.start_gust_filter();
-        Ok(())
-    }
-
-    pub fn wind(&self) -> &WindConfig {
-        &self.wind
     }
 
     /// Holds the 4 commands [rudder zeta, elevator eta, servo epsilon,
@@ -476,269 +362,6 @@ impl Blimp {
             }
         }
     }
-
-    /// The raw gust at time `t_s` in world axes: u along the horizontal
-    /// mean wind (+x when calm), v across it, w up.
-    fn gust_world(&mut self, t_s: f64) -> [f64; 3] {
-        let g = self.gust_at(t_s);
-        let m = self.wind.mean_mps;
-        let h = m[0].hypot(m[1]);
-        let (ux, uy) = if h > 1e-9 { (m[0] / h, m[1] / h) } else { (1.0, 0.0) };
-        [g[0] * ux - g[1] * uy, g[0] * uy + g[1] * ux, g[2]]
-    }
-
-    /// Every plugin force except added mass, as generalised forces in
-    /// qfrc_applied. Mapping them ourselves (the tree is a free hull with
-    /// five hinged children) keeps MuJoCo from converting xfrc_applied with
-    /// a Jacobian per body in both acceleration passes.
-    fn apply_forces(&mut self) {
-        let d = &self.data;
-        let p = &self.params;
-        let ids = &self.ids;
-        let rho = p.density_kg_m3;
-        let hull = ids.hull_body;
-        let rot = d.xmat(hull);
-        let origin = d.xpos(hull);
-        let root_com = {
-            let s = d.subtree_com_all();
-            [s[3 * hull], s[3 * hull + 1], s[3 * hull + 2]]
-        };
-        let cvel = d.cvel_all();
-        let wind = self.wind_world;
-        // Velocity relative to the air of a point fixed to `body`.
-        let air_velocity = |body: usize, point: [f64; 3]| -> [f64; 3] {
-            let c = &cvel[6 * body..6 * body + 6];
-            let r = sub(point, root_com);
-            let w = cross([c[0], c[1], c[2]], r);
-            [c[3] + w[0] - wind[0], c[4] + w[1] - wind[1], c[5] + w[2] - wind[2]]
-        };
-        // Force and moment about the hull origin, per part: 0 = hull,
-        // 1..=4 flaps, 5 stick.
-        let mut acc = [[0.0f64; 6]; 6];
-        let mut add = |part: usize, point: [f64; 3], f: [f64; 3]| {
-            let t = cross(sub(point, origin), f);
-            let w = &mut acc[part];
-            for i in 0..3 {
-                w[i] += f[i];
-                w[3 + i] += t[i];
-            }
-        };
-
-        let centre = d.site_xpos(ids.cb_site);
-        // Buoyancy (world up) and axial drag at the envelope centre.
-        add(0, centre, [0.0, 0.0, self.buoyancy_level * p.buoyancy_lift_n]);
-        let v_centre = mul_t(&rot, air_velocity(hull, centre));
-        let fx = axial_drag(rho, p.hull_cd0, p.hull_frontal_area_m2, v_centre[0]);
-        add(0, centre, mul(&rot, [fx, 0.0, 0.0]));
-        // Viscous cross-flow drag acts all along the hull. Aft of the
-        // separation point the boundary layer is separated and the
-        // potential-flow pressure that the added mass's Munk couple assumes
-        // is not recovered, so that part of the couple is taken back there
-        // (slender-body distribution of the added-mass lift, (k2 - k1) rho
-        // U v_n dA/dx per unit length).
-        let [a_m, b_m] = p.hull_semi_axes_m;
-        let x_sep = p.hull_separation_x_m;
-        let munk = self.solver.added_mass.munk_coefficient_kg_m3();
-        for st in p.hull_stations() {
-            let (x, radius, dx) = (st.x_m, st.radius_m, st.dx_m);
-            let pos = add3(centre, mul(&rot, [x, 0.0, 0.0]));
-            let v_b = mul_t(&rot, air_velocity(hull, pos));
-            let mut f_b = crossflow_drag(rho, p.hull_crossflow_cd, 2.0 * radius * dx, v_b);
-            if x < x_sep {
-                let da_dx = -2.0 * std::f64::consts::PI * b_m * b_m * x / (a_m * a_m);
-                let k_pot = -munk * v_b[0] * da_dx * dx;
-                f_b[1] += k_pot * v_b[1];
-                f_b[2] += k_pot * v_b[2];
-            }
-            add(0, pos, mul(&rot, f_b));
-        }
-        // The gust's inertial force: the pressure gradient that accelerates
-        // the air (Froude-Krylov, rho V U') and the added mass of the
-        // accelerating air (M_A U', body axes), at the centre.
-        let ag_b = mul_t(&rot, self.gust_accel_world);
-        let ma = &self.solver.added_mass.diag;
-        let m_f = self.displaced_air_kg;
-        let f_gust_b = [(m_f + ma[0]) * ag_b[0], (m_f + ma[1]) * ag_b[1], (m_f + ma[2]) * ag_b[2]];
-        add(0, centre, mul(&rot, f_gust_b));
-        // Appendages: bluff-body drag at their sites.
-        for item in &ids.drag_items {
-            let pos = d.site_xpos(item.site);
-            let f = bluff_drag(rho, item.cda_m2, air_velocity(item.body, pos));
-            add(ids.part_of(item.body), pos, f);
-        }
-        // Fins (on the hull) and flaps (on their own bodies).
-        for &s in &ids.fin_sites {
-            let pos = d.site_xpos(s);
-            let rs = d.site_xmat(s);
-            let v_local = mul_t(&rs, air_velocity(hull, pos));
-            add(0, pos, mul(&rs, p.fin.plate_force(rho, v_local)));
-        }
-        for (i, (&s, &body)) in ids.flap_sites.iter().zip(&ids.flap_bodies).enumerate() {
-            let pos = d.site_xpos(s);
-            let rs = d.site_xmat(s);
-            let v_local = mul_t(&rs, air_velocity(body, pos));
-            add(1 + i, pos, mul(&rs, p.flap.plate_force(rho, v_local)));
-        }
-        // Thrust along each thruster site's z axis; a main propeller's
-        // inflow is the air speed through its disc along the way it pushes.
-        let w = self.actuators.motor_speed;
-        let mut thrusts = [0.0; 3];
-        let mut inflows = [0.0; 2];
-        for (k, (&s, part)) in ids.thruster_sites.iter().zip([5, 5, 0]).enumerate() {
-            let rs = d.site_xmat(s);
-            let axis = [rs[2], rs[5], rs[8]];
-            let pos = d.site_xpos(s);
-            let t = if k < 2 {
-                let body = if part == 5 { ids.stick_body } else { hull };
-                // The propeller moving along its axis through still air
-                // sees that much inflow.
-                let inflow = w[k].signum() * dot3(air_velocity(body, pos), axis);
-                inflows[k] = inflow;
-                p.actuators.main_thrust_n(w[k], inflow)
-            } else {
-                p.actuators.tail_thrust_n(w[k])
-            };
-            thrusts[k] = t;
-            add(part, pos, [t * axis[0], t * axis[1], t * axis[2]]);
-        }
-        self.thrusts_n = thrusts;
-        self.inflow_mps = inflows;
-
-        let (free, hinge) = generalised_forces(&self.data, ids, &acc);
-        let dofs = ids.servo_dof;
-        let out = self.data.qfrc_applied_mut();
-        out.iter_mut().for_each(|x| *x = 0.0);
-        out[..6].copy_from_slice(&free);
-        for (k, &dof) in dofs.iter().enumerate() {
-            out[dof] = hinge[k];
-        }
-    }
-
-    pub fn state(&self) -> BlimpState {
-        let qpos = self.data.qpos();
-        let qvel = self.data.qvel();
-        let q = [qpos[3], qpos[4], qpos[5], qpos[6]];
-        let rot = quat_to_mat(q);
-        let v = [qvel[0], qvel[1], qvel[2]];
-        let air = mul_t(&rot, sub(v, self.wind_world));
-        let (roll, pitch, yaw) = euler_zyx(q);
-        let sq = &self.ids.servo_qpos;
-        BlimpState {
-            time_s: self.data.time_s(),
-            position_m: [qpos[0], qpos[1], qpos[2]],
-            quat_wxyz: q,
-            roll_rad: roll,
-            pitch_rad: pitch,
-            yaw_rad: yaw,
-            velocity_world_mps: v,
-            angular_velocity_body_rad_s: [qvel[3], qvel[4], qvel[5]],
-            airspeed_body_mps: air,
-            wind_world_mps: self.wind_world,
-            flap_angles_rad: [qpos[sq[0]], qpos[sq[1]], qpos[sq[2]], qpos[sq[3]]],
-            stick_angle_rad: qpos[sq[4]],
-            thrusts_n: self.thrusts_n,
-            command: self.command,
-        }
-    }
-
-    pub fn model(&self) -> &Arc<Model> {
-        &self.model
-    }
-    /// The MuJoCo state, read-only (for renderers and loggers).
-    pub fn data(&self) -> &Data {
-        &self.data
-    }
-    pub fn params(&self) -> &BlimpParams {
-        &self.params
-    }
-    pub fn added_mass(&self) -> &AddedMass {
-        &self.solver.added_mass
-    }
-    /// Added-mass terms of the last physics step.
-    pub fn last_added_mass(&self) -> &AddedMassTerms {
-        &self.last_added_mass
-    }
-    /// Total weight of the model, m g, N.
-    pub fn weight_n(&self) -> f64 {
-        let g = self.model.gravity();
-        self.model.total_mass_kg() * norm3(g)
-    }
-    /// Net lift at the current buoyancy level, N.
-    pub fn lift_n(&self) -> f64 {
-        self.buoyancy_level * self.params.buoyancy_lift_n
-    }
-    /// The appendage drag items of the model.
-    pub fn drag_items(&self) -> &[super::params::DragItem] {
-        &self.ids.drag_items
-    }
-    /// Axial inflow of the main propellers in the last step, m/s.
-    pub fn propeller_inflow_mps(&self) -> [f64; 2] {
-        self.inflow_mps
-    }
-    /// Every plugin force except added mass, for the vehicle put at
-    /// velocity `v_world_mps` (envelope centre) and body rates
-    /// `omega_body_rad_s` in the current pose: [force world; moment body]
-    /// on the free joint. Leaves the blimp at that velocity.
-    pub fn plugin_force_at_velocity(
-        &mut self,
-        v_world_mps: [f64; 3],
-        omega_body_rad_s: [f64; 3],
-    ) -> Result<[f64; 6], PhysicsError> {
-        {
-            let qvel = self.data.qvel_mut();
-            qvel[..3].copy_from_slice(&v_world_mps);
-            qvel[3..6].copy_from_slice(&omega_body_rad_s);
-        }
-        self.data.forward()?;
-        self.apply_forces();
-        let q = self.data.qfrc_applied();
-        Ok([q[0], q[1], q[2], q[3], q[4], q[5]])
-    }
-    /// Gust acceleration the vehicle feels (filtered), world frame, m/s^2.
-    pub fn gust_accel_world_mps2(&self) -> [f64; 3] {
-        self.gust_accel_world
-    }
-    pub fn timestep_s(&self) -> f64 {
-        self.model.timestep_s()
-    }
-    pub fn actuator_state(&self) -> &ActuatorState {
-        &self.actuators
-    }
-    /// Centre of gravity of the whole vehicle, world frame, m.
-    pub fn centre_of_gravity_m(&self) -> [f64; 3] {
-        let s = self.data.subtree_com_all();
-        let h = self.ids.hull_body;
-        [s[3 * h], s[3 * h + 1], s[3 * h + 2]]
-    }
-}
-
-/// Generalised forces of per-part world wrenches `acc` ([force; moment
-/// about the hull origin]; part 0 = hull, 1..=4 flaps, 5 stick). The free
-/// joint takes the total force (its translational velocity is the origin's,
-/// in world axes) and the total moment in body axes; each hinge takes its
-/// part's moment about its anchor along its axis.
-pub(crate) fn generalised_forces(d: &Data, ids: &PartIds, acc: &[[f64; 6]; 6]) -> ([f64; 6], [f64; 5]) {
-    let hull = ids.hull_body;
-    let rot = d.xmat(hull);
-    let origin = d.xpos(hull);
-    let mut free = [0.0f64; 6];
-    let mut hinge = [0.0f64; 5];
-    for (part, w) in acc.iter().enumerate() {
-        for i in 0..6 {
-            free[i] += w[i];
-        }
-        if part > 0 {
-            let j = ids.servo_joints[part - 1];
-            let axis = &d.xaxis_all()[3 * j..3 * j + 3];
-            let anchor = &d.xanchor_all()[3 * j..3 * j + 3];
-            let r = sub([anchor[0], anchor[1], anchor[2]], origin);
-            let m = sub([w[3], w[4], w[5]], cross(r, [w[0], w[1], w[2]]));
-            hinge[part - 1] = axis[0] * m[0] + axis[1] * m[1] + axis[2] * m[2];
-        }
-    }
-    let m_body = mul_t(&rot, [free[3], free[4], free[5]]);
-    free[3..6].copy_from_slice(&m_body);
-    (free, hinge)
 }
 
 fn add3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -782,7 +405,10 @@ pub(crate) fn euler_zyx(q: [f64; 4]) -> (f64, f64, f64) {
 
 #[cfg(test)]
 mod tests {
+    use super::forces::generalised_forces;
+    use super::wind::mix_seed;
     use super::*;
+    use crate::physics::added_mass::{cross, sub};
 
     #[test]
     fn euler_angles_have_the_documented_signs() {
