@@ -1,0 +1,81 @@
+//! The summary of one flight, as `--json` prints it and as a table.
+
+use super::options::Protocol;
+use serde::{Deserialize, Serialize};
+
+/// The summary of one flight (`--json` prints exactly this).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FlyReport {
+    pub env: String,
+    pub controller: String,
+    pub q: f64,
+    pub wind_mps: f64,
+    pub buoyancy: f64,
+    pub seed: u64,
+    pub success: bool,
+    pub fail_reason: Option<String>,
+    /// Blimp: waypoint hits.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hits: Option<usize>,
+    /// Turtle: goals reached (of `goals_of`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub goals: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub goals_of: Option<usize>,
+    #[serde(rename = "T_steps")]
+    pub t_steps: u64,
+    #[serde(rename = "L_m")]
+    pub l_m: f64,
+    #[serde(rename = "E")]
+    pub e: f64,
+    pub sim_time_s: f64,
+    /// Blimp: the protocol, the mean wind actually applied (drawn under the
+    /// paper protocol), and figures of the flown path over the whole run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub protocol: Option<Protocol>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wind_mean_mps: Option<[f64; 3]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mean_ground_speed_mps: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub altitude_min_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub altitude_max_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub waypoints: Option<Vec<[f64; 3]>>,
+}
+
+impl std::fmt::Display for FlyReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let outcome = if self.success {
+            "success".to_string()
+        } else {
+            format!("FAILED: {}", self.fail_reason.as_deref().unwrap_or("unknown"))
+        };
+        writeln!(f, "{} / {} (q = {}), seed {}", self.env, self.controller, self.q, self.seed)?;
+        if self.env == "blimp" {
+            let protocol = self.protocol.map(Protocol::as_str).unwrap_or("?");
+            writeln!(f, "conditions   wind {} m/s, buoyancy {}, protocol {protocol}", self.wind_mps, self.buoyancy)?;
+            if let Some(w) = self.wind_mean_mps {
+                writeln!(f, "mean wind    ({:.3}, {:.3}, {:.3}) m/s", w[0], w[1], w[2])?;
+            }
+        }
+        writeln!(f, "outcome      {outcome}")?;
+        if let Some(h) = self.hits {
+            writeln!(f, "hits         {h}")?;
+        }
+        if let (Some(g), Some(of)) = (self.goals, self.goals_of) {
+            writeln!(f, "goals        {g} of {of}")?;
+        }
+        writeln!(f, "T            {} control steps", self.t_steps)?;
+        writeln!(f, "L            {:.2} m", self.l_m)?;
+        writeln!(f, "E            {:.4}", self.e)?;
+        if let Some(v) = self.mean_ground_speed_mps {
+            writeln!(f, "ground speed {v:.2} m/s (mean)")?;
+        }
+        if let (Some(lo), Some(hi)) = (self.altitude_min_m, self.altitude_max_m) {
+            writeln!(f, "altitude     {lo:.1} .. {hi:.1} m")?;
+        }
+        write!(f, "sim time     {:.1} s", self.sim_time_s)
+    }
+}
