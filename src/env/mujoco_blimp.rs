@@ -6,7 +6,7 @@ use crate::physics::{Blimp, PhysicsError, WindConfig};
 fn to_dynamics_error(e: PhysicsError) -> DynamicsError {
     match e {
         PhysicsError::Diverged { .. } => DynamicsError::Diverged(e.to_string()),
-        other => DynamicsError::Invalid(other.to_string()),
+        other => DynamicsError::Simulation(Box::new(other)),
     }
 }
 

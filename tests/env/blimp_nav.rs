@@ -398,3 +398,17 @@ fn dynamics_errors_stay_typed_in_the_env_error_chain() {
     assert_eq!(vec_err.to_string(), "environment 3");
     assert_eq!(vec_err.source().unwrap().to_string(), "simulation error");
 }
+
+#[test]
+fn physics_errors_stay_typed_under_the_dynamics_error() {
+    use blimpsim::env::{BlimpDynamics, DynamicsError};
+    use blimpsim::physics::{Blimp, PhysicsError};
+    let mut b = Blimp::load_default().unwrap();
+    let e = BlimpDynamics::set_buoyancy_level(&mut b, 5.0).unwrap_err();
+    assert!(matches!(e, DynamicsError::Simulation(_)), "{e:?}");
+    let source = std::error::Error::source(&e).expect("the physics error is the source");
+    assert!(
+        matches!(source.downcast_ref::<PhysicsError>(), Some(PhysicsError::InvalidConfig(m)) if m.contains("buoyancy_level")),
+        "{source}"
+    );
+}

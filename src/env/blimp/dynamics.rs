@@ -27,7 +27,7 @@ pub struct WindSpec {
     pub seed: u64,
 }
 
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, thiserror::Error)]
 pub enum DynamicsError {
     /// The simulation diverged; the episode fails.
     #[error("{0}")]
@@ -35,6 +35,10 @@ pub enum DynamicsError {
     /// Bad input or setup; an error for the caller.
     #[error("{0}")]
     Invalid(String),
+    /// An error of the simulation underneath (e.g. a `PhysicsError`), kept
+    /// whole as the source so its own chain survives across the layers.
+    #[error("the blimp simulation failed")]
+    Simulation(#[source] Box<dyn std::error::Error + Send + Sync>),
 }
 
 /// What [`BlimpNav`] needs from a blimp simulation.

@@ -186,7 +186,7 @@ impl<D: BlimpDynamics> BlimpNav<D> {
         let diverged = match stepped {
             Ok(()) => None,
             Err(DynamicsError::Diverged(m)) => Some(m),
-            Err(e @ DynamicsError::Invalid(_)) => return Err(dyn_err(e)),
+            Err(e) => return Err(dyn_err(e)),
         };
         let new_state = self.dyn_.state();
         let finite = new_state.position_m.iter().all(|v| v.is_finite())
