@@ -529,3 +529,25 @@ fn training_variants_reach_the_trainer_with_wind_and_overrides() {
     assert_eq!(json["steps_total"], 448);
     assert!(out.join("policy.pt").exists());
 }
+
+/// `--controllers` splits on commas outside parentheses: Table IV's labels
+/// carry their distribution's parameters ("q=U(0,1)").
+#[test]
+fn controller_filter_keeps_commas_inside_parentheses() {
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/table4-q-dist.toml");
+    let out = tmp("filter-dry");
+    let run = |names: &str| {
+        blimpsim()
+            .args(["sweep", file, "--out", out.to_str().unwrap(), "--dry-run", "--controllers", names])
+            .output()
+            .unwrap()
+    };
+    let ok = run("q=U(0,1), q=U(0,0.4)");
+    let text = String::from_utf8_lossy(&ok.stdout);
+    assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
+    assert!(text.contains("2 controllers") && text.contains("'q=U(0,1)'") && text.contains("'q=U(0,0.4)'"), "{text}");
+    let bad = run("q=U(0,1");
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("unbalanced '('"));
+    assert!(!out.join("results.csv").exists() && !out.join("policies").exists(), "a dry run writes nothing");
+}
