@@ -7,6 +7,9 @@
 //! `lineage`) are left out. Our own channels get strict schemas (every field
 //! required, no extra fields) so that a test can catch any drift between the
 //! writer and what it declares.
+//!
+//! Over 500 lines because it is mostly data: one schema per channel, built
+//! from shared parts.
 
 use serde_json::{json, Value};
 

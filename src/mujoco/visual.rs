@@ -1,6 +1,10 @@
 //! Off-screen rendering with MuJoCo's own renderer on an OSMesa context:
 //! the safe owner of the GL context, `mjvScene`, `mjrContext`, `mjvCamera`
-//! and `mjvOption` (facts section 2 gives the call sequence).
+//! and `mjvOption`, in the call sequence MuJoCo 2.2.2 documents.
+//!
+//! Over 500 lines as one owner: the context's whole unsafe FFI sequence
+//! stays in one file so every `unsafe` block sits beside the invariant it
+//! relies on.
 //!
 //! [`Offscreen`] is deliberately neither `Send` nor `Sync`: a GL context is
 //! current on one thread, and MuJoCo's `mjrContext` holds GL object names

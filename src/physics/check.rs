@@ -1,6 +1,9 @@
 //! `blimpsim physics-check`: validation scenarios of the blimp physics
 //! against analytic values. Each scenario is a plain function so tests can
 //! call it; the report serialises to the documented JSON shape.
+//!
+//! Over 500 lines as a catalogue: thirteen short, independent scenarios,
+//! each with its analytic expectation beside it.
 
 use super::added_mass::{mul, mul_t, AddedMassSolver};
 use super::blimp::quat_to_mat;

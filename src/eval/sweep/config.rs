@@ -1,6 +1,10 @@
 //! The sweep file: a TOML description of controllers x q x wind x buoyancy
 //! cells, expanded into trials with seeds that depend on nothing but the
 //! base seed and the trial's conditions.
+//!
+//! Over 500 lines because every key is validated here with an error that
+//! names it; the raw file types, the resolved types and the expansion stay
+//! together so a new key is added in one place.
 
 use super::training::TrainingVariant;
 use super::SweepError;

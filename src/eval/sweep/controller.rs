@@ -22,10 +22,6 @@ pub struct Resolved {
     pub policy: Option<PathBuf>,
 }
 
-/// Whether this build can fly a trained policy: `eval::fly` loads
-/// `FlyOptions.policy` itself (`fly --controller hinf-ppo --policy DIR`).
-pub const POLICY_SUPPORT: bool = true;
-
 /// Checks a spec before any trial flies, so a sweep that cannot run its
 /// PPO rows fails at the start, not after hours of base-controller trials.
 pub fn resolve(spec: &ControllerSpec) -> Result<Resolved, SweepError> {
@@ -40,13 +36,6 @@ pub fn resolve(spec: &ControllerSpec) -> Result<Resolved, SweepError> {
     let Some(policy) = &spec.policy else {
         return Err(SweepError::Controller(format!("'{name}' needs a policy directory")));
     };
-    if !POLICY_SUPPORT {
-        return Err(SweepError::Controller(format!(
-            "policy controllers need a trained policy (blimpsim train), and this build has no PPO agent: \
-             '{name}' with policy {} cannot fly (hook: src/eval/sweep/controller.rs POLICY_SUPPORT)",
-            policy.display()
-        )));
-    }
     if !policy.exists() {
         return Err(SweepError::Controller(format!("'{name}': policy {} does not exist", policy.display())));
     }

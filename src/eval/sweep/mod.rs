@@ -9,9 +9,12 @@
 //! are rewritten in canonical order and `table.csv`, `table.md` and the
 //! plots are made from them alone.
 //!
-//! Hooks for the PPO branch: [`controller::POLICY_SUPPORT`] /
-//! [`controller::resolve`] (flying a policy) and [`training::train_policy`]
-//! (training a variant).
+//! Policies: [`controller::resolve`] checks a policy row before any trial
+//! flies, [`training::train_policy`] trains a variant.
+//!
+//! Over 500 lines as one concept, the run: plan, resume, shard, train,
+//! fly on workers, rewrite in canonical order, tables and plots, merge;
+//! each step is a short function the next one calls.
 
 pub mod config;
 pub mod controller;
