@@ -223,19 +223,16 @@ impl Data {
         [s[0], s[1], s[2], s[3]]
     }
     /// Body rotation matrix (body -> world), row-major.
-    pub fn xmat(&self, body: usize) -> [f64; 9] {
-        let mut out = [0.0; 9];
-        out.copy_from_slice(&self.xmat_all()[9 * body..9 * body + 9]);
-        out
+    pub fn xmat(&self, body: usize) -> nalgebra::Matrix3<f64> {
+        nalgebra::Matrix3::from_row_slice(&self.xmat_all()[9 * body..9 * body + 9])
     }
     pub fn site_xpos(&self, site: usize) -> [f64; 3] {
         let s = &self.site_xpos_all()[3 * site..3 * site + 3];
         [s[0], s[1], s[2]]
     }
-    pub fn site_xmat(&self, site: usize) -> [f64; 9] {
-        let mut out = [0.0; 9];
-        out.copy_from_slice(&self.site_xmat_all()[9 * site..9 * site + 9]);
-        out
+    /// Site rotation matrix (site -> world).
+    pub fn site_xmat(&self, site: usize) -> nalgebra::Matrix3<f64> {
+        nalgebra::Matrix3::from_row_slice(&self.site_xmat_all()[9 * site..9 * site + 9])
     }
 
     /// Dense joint-space inertia matrix (nv x nv, row-major), from the

@@ -25,6 +25,7 @@
 //! and joint damping is zero (MuJoCo's Euler integrator would make it
 //! implicit and change M).
 
+use super::frames::BodyToWorld;
 use super::lamb::AddedMass;
 use super::PhysicsError;
 use crate::mujoco::Data;
@@ -57,12 +58,12 @@ impl AddedMassSolver {
     /// added-mass force to qfrc_applied[0..6]. The smooth force is formed
     /// here as qfrc_passive + qfrc_actuator + qfrc_applied - qfrc_bias, the
     /// sum mj_fwdAcceleration makes. `rot` is the hull's xmat (body ->
-    /// world, row-major), `wind_world_mps` the air velocity at the envelope
+    /// world), `wind_world_mps` the air velocity at the envelope
     /// centre.
     pub fn apply(
         &mut self,
         data: &mut Data,
-        rot: &[f64; 9],
+        rot: &BodyToWorld,
         wind_world_mps: [f64; 3],
     ) -> Result<AddedMassTerms, PhysicsError> {
         let nv = self.nv;
@@ -70,8 +71,8 @@ impl AddedMassSolver {
         let qvel = data.qvel();
         let v_world = [qvel[0], qvel[1], qvel[2]];
         let omega = [qvel[3], qvel[4], qvel[5]];
-        let v_b = mul_t(rot, v_world);
-        let w_b = mul_t(rot, wind_world_mps);
+        let v_b = rot.to_body(v_world);
+        let w_b = rot.to_body(wind_world_mps);
         let v_r = sub(v_b, w_b);
         let c = self.added_mass.coriolis(v_r, omega);
         let ow = cross(omega, v_r);
@@ -80,13 +81,10 @@ impl AddedMassSolver {
 
         data.full_mass_matrix_into(&mut self.k)?;
         // K = M + J^T M_A J: R diag(M_lin) R^T on the translational block.
+        let translational = rot.diagonal_in_world([d[0], d[1], d[2]]);
         for i in 0..3 {
             for j in 0..3 {
-                let mut s = 0.0;
-                for l in 0..3 {
-                    s += rot[3 * i + l] * d[l] * rot[3 * j + l];
-                }
-                self.k[i * nv + j] += s;
+                self.k[i * nv + j] += translational[(i, j)];
             }
             self.k[(3 + i) * nv + 3 + i] += d[3 + i];
         }
@@ -102,7 +100,7 @@ impl AddedMassSolver {
                 self.x[i] = passive[i] + actuator[i] + applied[i] - bias[i];
             }
         }
-        let rb = mul(rot, b_lin);
+        let rb = rot.to_world(b_lin);
         for i in 0..3 {
             self.x[i] -= rb[i];
             self.x[3 + i] -= b_rot[i];
@@ -112,9 +110,9 @@ impl AddedMassSolver {
             reason: format!("mass matrix with added mass is not positive definite (pivot {pivot})"),
         })?;
         let qacc = [self.x[0], self.x[1], self.x[2], self.x[3], self.x[4], self.x[5]];
-        let a_b = mul_t(rot, [qacc[0], qacc[1], qacc[2]]);
+        let a_b = rot.to_body([qacc[0], qacc[1], qacc[2]]);
         let lam_lin = [d[0] * a_b[0] + b_lin[0], d[1] * a_b[1] + b_lin[1], d[2] * a_b[2] + b_lin[2]];
-        let f_world = mul(rot, lam_lin);
+        let f_world = rot.to_world(lam_lin);
         let qfrc = [
             -f_world[0],
             -f_world[1],
@@ -180,22 +178,6 @@ pub(crate) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 }
 pub(crate) fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-/// r v for a row-major 3x3 r.
-pub(crate) fn mul(r: &[f64; 9], v: [f64; 3]) -> [f64; 3] {
-    [
-        r[0] * v[0] + r[1] * v[1] + r[2] * v[2],
-        r[3] * v[0] + r[4] * v[1] + r[5] * v[2],
-        r[6] * v[0] + r[7] * v[1] + r[8] * v[2],
-    ]
-}
-/// r^T v for a row-major 3x3 r.
-pub(crate) fn mul_t(r: &[f64; 9], v: [f64; 3]) -> [f64; 3] {
-    [
-        r[0] * v[0] + r[3] * v[1] + r[6] * v[2],
-        r[1] * v[0] + r[4] * v[1] + r[7] * v[2],
-        r[2] * v[0] + r[5] * v[1] + r[8] * v[2],
-    ]
 }
 
 #[cfg(test)]

@@ -5,8 +5,8 @@
 //! Over 500 lines as a catalogue: thirteen short, independent scenarios,
 //! each with its analytic expectation beside it.
 
-use super::added_mass::{mul, mul_t, AddedMassSolver};
-use super::blimp::quat_to_mat;
+use super::added_mass::AddedMassSolver;
+use super::frames::BodyToWorld;
 use super::lamb::{spheroid_volume_m3, AddedMass};
 use super::{Blimp, BlimpConfig, BlimpState, PhysicsError, WindConfig};
 use crate::mujoco::{Data, Model, ObjType};
@@ -322,8 +322,8 @@ pub fn envelope_model(model: &Arc<Model>, dt_s: f64) -> Result<(Arc<Model>, Adde
 /// added-mass solve.
 fn envelope_step(data: &mut Data, solver: &mut AddedMassSolver, wrench_body: [f64; 6]) -> Result<(), PhysicsError> {
     data.step1()?;
-    let rot = data.xmat(1);
-    let f = mul(&rot, [wrench_body[0], wrench_body[1], wrench_body[2]]);
+    let rot = BodyToWorld::from_matrix(data.xmat(1));
+    let f = rot.to_world([wrench_body[0], wrench_body[1], wrench_body[2]]);
     {
         let q = data.qfrc_applied_mut();
         q[..3].copy_from_slice(&f);
@@ -356,9 +356,9 @@ pub fn envelope_added_mass(model: &Arc<Model>, axis: Axis) -> Result<Scenario, P
         Axis::Yaw => [0.0, 0.0, 0.0, 0.0, 0.0, torque_nm],
     };
     envelope_step(&mut data, &mut solver, wrench)?;
-    let rot = quat_to_mat(q);
+    let rot = BodyToWorld::from_quat_wxyz(q);
     let qvel = data.qvel();
-    let a_body = mul_t(&rot, [qvel[0] / dt, qvel[1] / dt, qvel[2] / dt]);
+    let a_body = rot.to_body([qvel[0] / dt, qvel[1] / dt, qvel[2] / dt]);
     let alpha = qvel[5] / dt;
     let rho_v = am.fluid_mass_kg;
     let k = am.factors;
@@ -429,9 +429,9 @@ pub fn energy_change(model: &Arc<Model>, dt: f64) -> Result<(f64, f64), PhysicsE
     let d = am.diag;
     let energy = |data: &Data| {
         let q = &data.qpos()[3..7];
-        let rot = quat_to_mat([q[0], q[1], q[2], q[3]]);
+        let rot = BodyToWorld::from_quat_wxyz([q[0], q[1], q[2], q[3]]);
         let v = data.qvel();
-        let vb = mul_t(&rot, [v[0], v[1], v[2]]);
+        let vb = rot.to_body([v[0], v[1], v[2]]);
         (0..3)
             .map(|i| 0.5 * (mass + d[i]) * vb[i] * vb[i] + 0.5 * (inertia[i] + d[3 + i]) * v[3 + i] * v[3 + i])
             .sum::<f64>()

@@ -25,6 +25,7 @@ pub mod authority;
 pub mod blimp;
 pub mod check;
 pub mod dryden;
+pub mod frames;
 pub mod lamb;
 pub mod params;
 pub mod table;

@@ -4,8 +4,9 @@
 
 use super::{add3, dot3, Blimp};
 use crate::mujoco::Data;
-use crate::physics::added_mass::{cross, mul, mul_t, sub};
+use crate::physics::added_mass::{cross, sub};
 use crate::physics::aero::{axial_drag, bluff_drag, crossflow_drag};
+use crate::physics::frames::BodyToWorld;
 use crate::physics::params::PartIds;
 use crate::physics::PhysicsError;
 
@@ -20,7 +21,7 @@ impl Blimp {
         let ids = &self.ids;
         let rho = p.density_kg_m3;
         let hull = ids.hull_body;
-        let rot = d.xmat(hull);
+        let rot = BodyToWorld::from_matrix(d.xmat(hull));
         let origin = d.xpos(hull);
         let root_com = {
             let s = d.subtree_com_all();
@@ -50,9 +51,9 @@ impl Blimp {
         let centre = d.site_xpos(ids.cb_site);
         // Buoyancy (world up) and axial drag at the envelope centre.
         add(0, centre, [0.0, 0.0, self.buoyancy_level * p.buoyancy_lift_n]);
-        let v_centre = mul_t(&rot, air_velocity(hull, centre));
+        let v_centre = rot.to_body(air_velocity(hull, centre));
         let fx = axial_drag(rho, p.hull_cd0, p.hull_frontal_area_m2, v_centre[0]);
-        add(0, centre, mul(&rot, [fx, 0.0, 0.0]));
+        add(0, centre, rot.to_world([fx, 0.0, 0.0]));
         // Viscous cross-flow drag acts all along the hull. Aft of the
         // separation point the boundary layer is separated and the
         // potential-flow pressure that the added mass's Munk couple assumes
@@ -64,8 +65,8 @@ impl Blimp {
         let munk = self.solver.added_mass.munk_coefficient_kg_m3();
         for st in p.hull_stations() {
             let (x, radius, dx) = (st.x_m, st.radius_m, st.dx_m);
-            let pos = add3(centre, mul(&rot, [x, 0.0, 0.0]));
-            let v_b = mul_t(&rot, air_velocity(hull, pos));
+            let pos = add3(centre, rot.to_world([x, 0.0, 0.0]));
+            let v_b = rot.to_body(air_velocity(hull, pos));
             let mut f_b = crossflow_drag(rho, p.hull_crossflow_cd, 2.0 * radius * dx, v_b);
             if x < x_sep {
                 let da_dx = -2.0 * std::f64::consts::PI * b_m * b_m * x / (a_m * a_m);
@@ -73,16 +74,16 @@ impl Blimp {
                 f_b[1] += k_pot * v_b[1];
                 f_b[2] += k_pot * v_b[2];
             }
-            add(0, pos, mul(&rot, f_b));
+            add(0, pos, rot.to_world(f_b));
         }
         // The gust's inertial force: the pressure gradient that accelerates
         // the air (Froude-Krylov, rho V U') and the added mass of the
         // accelerating air (M_A U', body axes), at the centre.
-        let ag_b = mul_t(&rot, self.gust_accel_world);
+        let ag_b = rot.to_body(self.gust_accel_world);
         let ma = &self.solver.added_mass.diag;
         let m_f = self.displaced_air_kg;
         let f_gust_b = [(m_f + ma[0]) * ag_b[0], (m_f + ma[1]) * ag_b[1], (m_f + ma[2]) * ag_b[2]];
-        add(0, centre, mul(&rot, f_gust_b));
+        add(0, centre, rot.to_world(f_gust_b));
         // Appendages: bluff-body drag at their sites.
         for item in &ids.drag_items {
             let pos = d.site_xpos(item.site);
@@ -92,15 +93,15 @@ impl Blimp {
         // Fins (on the hull) and flaps (on their own bodies).
         for &s in &ids.fin_sites {
             let pos = d.site_xpos(s);
-            let rs = d.site_xmat(s);
-            let v_local = mul_t(&rs, air_velocity(hull, pos));
-            add(0, pos, mul(&rs, p.fin.plate_force(rho, v_local)));
+            let rs = BodyToWorld::from_matrix(d.site_xmat(s));
+            let v_local = rs.to_body(air_velocity(hull, pos));
+            add(0, pos, rs.to_world(p.fin.plate_force(rho, v_local)));
         }
         for (i, (&s, &body)) in ids.flap_sites.iter().zip(&ids.flap_bodies).enumerate() {
             let pos = d.site_xpos(s);
-            let rs = d.site_xmat(s);
-            let v_local = mul_t(&rs, air_velocity(body, pos));
-            add(1 + i, pos, mul(&rs, p.flap.plate_force(rho, v_local)));
+            let rs = BodyToWorld::from_matrix(d.site_xmat(s));
+            let v_local = rs.to_body(air_velocity(body, pos));
+            add(1 + i, pos, rs.to_world(p.flap.plate_force(rho, v_local)));
         }
         // Thrust along each thruster site's z axis; a main propeller's
         // inflow is the air speed through its disc along the way it pushes.
@@ -108,8 +109,8 @@ impl Blimp {
         let mut thrusts = [0.0; 3];
         let mut inflows = [0.0; 2];
         for (k, (&s, part)) in ids.thruster_sites.iter().zip([5, 5, 0]).enumerate() {
-            let rs = d.site_xmat(s);
-            let axis = [rs[2], rs[5], rs[8]];
+            let rs = BodyToWorld::from_matrix(d.site_xmat(s));
+            let axis = rs.to_world([0.0, 0.0, 1.0]);
             let pos = d.site_xpos(s);
             let t = if k < 2 {
                 let body = if part == 5 { ids.stick_body } else { hull };
@@ -165,7 +166,7 @@ impl Blimp {
 /// part's moment about its anchor along its axis.
 pub(crate) fn generalised_forces(d: &Data, ids: &PartIds, acc: &[[f64; 6]; 6]) -> ([f64; 6], [f64; 5]) {
     let hull = ids.hull_body;
-    let rot = d.xmat(hull);
+    let rot = BodyToWorld::from_matrix(d.xmat(hull));
     let origin = d.xpos(hull);
     let mut free = [0.0f64; 6];
     let mut hinge = [0.0f64; 5];
@@ -182,7 +183,7 @@ pub(crate) fn generalised_forces(d: &Data, ids: &PartIds, acc: &[[f64; 6]; 6]) -
             hinge[part - 1] = axis[0] * m[0] + axis[1] * m[1] + axis[2] * m[2];
         }
     }
-    let m_body = mul_t(&rot, [free[3], free[4], free[5]]);
+    let m_body = rot.to_body([free[3], free[4], free[5]]);
     free[3..6].copy_from_slice(&m_body);
     (free, hinge)
 }

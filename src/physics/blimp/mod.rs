@@ -28,6 +28,7 @@ use wind::check_wind;
 use super::actuators::{clamp_command, ActuatorState, Targets};
 use super::added_mass::{AddedMassSolver, AddedMassTerms};
 use super::dryden::{Dryden, DrydenParams};
+use super::frames::BodyToWorld;
 use super::lamb::{spheroid_volume_m3, AddedMass};
 use super::params::{check_solver_preconditions, BlimpParams, PartIds};
 use super::{BlimpConfig, PhysicsError, WindConfig};
@@ -313,7 +314,7 @@ impl Blimp {
         self.advance_gust_filter(dt);
         self.apply_forces();
         self.data.fwd_actuation()?;
-        let rot = self.data.xmat(self.ids.hull_body);
+        let rot = BodyToWorld::from_matrix(self.data.xmat(self.ids.hull_body));
         self.last_added_mass = self.solver.apply(&mut self.data, &rot, self.wind_world)?;
         self.data.step2()?;
         self.check_state()
@@ -376,23 +377,6 @@ fn norm3(a: [f64; 3]) -> f64 {
     dot3(a, a).sqrt()
 }
 
-pub(crate) fn quat_to_mat(q: [f64; 4]) -> [f64; 9] {
-    let [w, x, y, z] = q;
-    let n = (w * w + x * x + y * y + z * z).sqrt();
-    let (w, x, y, z) = (w / n, x / n, y / n, z / n);
-    [
-        1.0 - 2.0 * (y * y + z * z),
-        2.0 * (x * y - w * z),
-        2.0 * (x * z + w * y),
-        2.0 * (x * y + w * z),
-        1.0 - 2.0 * (x * x + z * z),
-        2.0 * (y * z - w * x),
-        2.0 * (x * z - w * y),
-        2.0 * (y * z + w * x),
-        1.0 - 2.0 * (x * x + y * y),
-    ]
-}
-
 /// (roll, pitch nose-up positive, yaw) from a w x y z quaternion.
 pub(crate) fn euler_zyx(q: [f64; 4]) -> (f64, f64, f64) {
     let [w, x, y, z] = q;
@@ -420,8 +404,8 @@ mod tests {
         assert!(r.abs() < 1e-12 && p.abs() < 1e-12 && (y - 0.3).abs() < 1e-12);
         // Rotating about +y by +0.2 takes the nose (x) towards -z: nose down.
         let q = about([0.0, 1.0, 0.0], 0.2);
-        let m = quat_to_mat(q);
-        assert!(m[6] < 0.0, "nose z component {}", m[6]);
+        let nose = BodyToWorld::from_quat_wxyz(q).to_world([1.0, 0.0, 0.0]);
+        assert!(nose[2] < 0.0, "nose z component {}", nose[2]);
         let (_, p, _) = euler_zyx(q);
         assert!((p + 0.2).abs() < 1e-12);
         // Rotating about +x by +0.1 lifts the port side (y) up: starboard down.

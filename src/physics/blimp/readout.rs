@@ -1,10 +1,11 @@
 //! Readout: the state snapshot and read-only views of the model, the
 //! parameters and the last step's terms.
 
-use super::{euler_zyx, norm3, quat_to_mat, Blimp, BlimpState};
+use super::{euler_zyx, norm3, Blimp, BlimpState};
 use crate::mujoco::{Data, Model};
 use crate::physics::actuators::ActuatorState;
-use crate::physics::added_mass::{mul_t, sub, AddedMassTerms};
+use crate::physics::added_mass::{sub, AddedMassTerms};
+use crate::physics::frames::BodyToWorld;
 use crate::physics::lamb::AddedMass;
 use crate::physics::params::BlimpParams;
 use std::sync::Arc;
@@ -14,9 +15,9 @@ impl Blimp {
         let qpos = self.data.qpos();
         let qvel = self.data.qvel();
         let q = [qpos[3], qpos[4], qpos[5], qpos[6]];
-        let rot = quat_to_mat(q);
+        let rot = BodyToWorld::from_quat_wxyz(q);
         let v = [qvel[0], qvel[1], qvel[2]];
-        let air = mul_t(&rot, sub(v, self.wind_world));
+        let air = rot.to_body(sub(v, self.wind_world));
         let (roll, pitch, yaw) = euler_zyx(q);
         let sq = &self.ids.servo_qpos;
         BlimpState {
