@@ -63,7 +63,7 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Fly one test episode (default: the coil with the H-infinity controller).
+    /// Fly one test episode (default: the coil with H-infinity-PPO at q = 0.5).
     Fly(FlyArgs),
     /// Compare our model with the authors' logged Gazebo coil flights: the
     /// identification figures (ground speed, climb rate by altitude error,
@@ -83,7 +83,7 @@ pub enum Command {
         json: bool,
         /// Also search held commands for the fastest steady descent at
         /// buoyancy 1.00 and 1.07 (paper thrust limit 0.4) and 1.07 with full
-        /// thrust: what any controller can get out of the model (~20 s).
+        /// thrust: what any controller can get out of the model (~40 s).
         #[arg(long)]
         descent: bool,
     },

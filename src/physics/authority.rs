@@ -1,14 +1,16 @@
 //! Control authority of the vehicle itself: the steadiest climb or descent
-//! any held command reaches. A controller cannot do better than the best
-//! steady state its commands allow, so this bounds every controller flown
-//! on the model, learned ones included, independently of their design.
+//! any held command reaches. It measures the vehicle, not a controller: a
+//! controller that must sustain a descent has to beat every steady state
+//! on this grid (a time-varying command could in principle, so this is a
+//! grid search of steady flight, not a proof).
 //!
-//! Each trial starts level at rest, holds one command (rudder 0) for
-//! [`HOLD_S`] and measures the mean vertical speed over the last
+//! Each trial starts level at rest (physics-check's start), holds one
+//! command (rudder 0) for [`HOLD_S`] and measures the mean vertical speed over the last
 //! [`MEASURE_S`]: long enough for the motor lag, the servo slew and the
 //! pitch pendulum to settle and for the airspeed to build up.
 
-use super::{Blimp, BlimpConfig, BlimpState, PhysicsError, WindConfig};
+use super::check::{blimp_with, fly, mean_of};
+use super::{PhysicsError, WindConfig};
 use crate::mujoco::Model;
 use serde::Serialize;
 use std::sync::Arc;
@@ -54,25 +56,15 @@ pub struct DescentAuthority {
 
 /// Holds `command` from a level start at rest and measures the settled motion.
 pub fn hold(model: &Arc<Model>, buoyancy_level: f64, command: [f64; 4]) -> Result<HeldCommand, PhysicsError> {
-    let config = BlimpConfig { buoyancy_level, wind: WindConfig::default(), physics_dt_s: None };
-    let mut blimp = Blimp::new(Arc::clone(model), &config)?;
-    blimp.reset([0.0, 0.0, 100.0], 0.0, 0)?;
-    let control_dt_s = 0.1;
-    let steps = (HOLD_S / control_dt_s).round() as usize;
-    let measured = (MEASURE_S / control_dt_s).round() as usize;
-    let mut tail: Vec<BlimpState> = Vec::with_capacity(measured);
-    for k in 0..steps {
-        blimp.step_control(command, control_dt_s)?;
-        if k + measured >= steps {
-            tail.push(blimp.state());
-        }
-    }
-    let mean = |f: &dyn Fn(&BlimpState) -> f64| tail.iter().map(f).sum::<f64>() / tail.len() as f64;
+    let mut blimp = blimp_with(model, buoyancy_level, WindConfig::default())?;
+    let states = fly(&mut blimp, command, HOLD_S)?;
+    // `fly` records one state per 0.1 s control step.
+    let tail = &states[states.len() - (MEASURE_S / 0.1).round() as usize..];
     Ok(HeldCommand {
         command,
-        climb_rate_mps: mean(&|s| s.velocity_world_mps[2]),
-        airspeed_mps: mean(&|s| s.airspeed_body_mps[0]),
-        pitch_deg: mean(&|s| s.pitch_rad.to_degrees()),
+        climb_rate_mps: mean_of(tail, |s| s.velocity_world_mps[2]),
+        airspeed_mps: mean_of(tail, |s| s.airspeed_body_mps[0]),
+        pitch_deg: mean_of(tail, |s| s.pitch_rad.to_degrees()),
     })
 }
 
@@ -86,10 +78,7 @@ pub fn descent_authority(
     if !(thrust_limit > 0.0 && thrust_limit <= 1.0) {
         return Err(PhysicsError::InvalidConfig(format!("thrust limit {thrust_limit} is not in (0, 1]")));
     }
-    let probe = Blimp::new(
-        Arc::clone(model),
-        &BlimpConfig { buoyancy_level, wind: WindConfig::default(), physics_dt_s: None },
-    )?;
+    let probe = blimp_with(model, buoyancy_level, WindConfig::default())?;
     let excess_lift_n = probe.lift_n() - probe.weight_n();
     let mut best: Option<HeldCommand> = None;
     let mut best_reverse: Option<HeldCommand> = None;

@@ -166,14 +166,14 @@ pub fn model_figures(model: &Arc<Model>) -> Result<ModelFigures, PhysicsError> {
 
 const START: [f64; 3] = [0.0, 0.0, 100.0];
 
-fn blimp_with(model: &Arc<Model>, buoyancy: f64, wind: WindConfig) -> Result<Blimp, PhysicsError> {
+pub(crate) fn blimp_with(model: &Arc<Model>, buoyancy: f64, wind: WindConfig) -> Result<Blimp, PhysicsError> {
     let mut b = Blimp::new(Arc::clone(model), &BlimpConfig { buoyancy_level: buoyancy, wind, physics_dt_s: None })?;
     b.reset(START, 0.0, 0)?;
     Ok(b)
 }
 
 /// Holds `command` for `secs`, returns the states at 10 Hz.
-fn fly(b: &mut Blimp, command: [f64; 4], secs: f64) -> Result<Vec<BlimpState>, PhysicsError> {
+pub(crate) fn fly(b: &mut Blimp, command: [f64; 4], secs: f64) -> Result<Vec<BlimpState>, PhysicsError> {
     let n = (secs / 0.1).round() as usize;
     let mut out = Vec::with_capacity(n);
     for _ in 0..n {
@@ -183,7 +183,7 @@ fn fly(b: &mut Blimp, command: [f64; 4], secs: f64) -> Result<Vec<BlimpState>, P
     Ok(out)
 }
 
-fn mean_of(states: &[BlimpState], f: impl Fn(&BlimpState) -> f64) -> f64 {
+pub(crate) fn mean_of(states: &[BlimpState], f: impl Fn(&BlimpState) -> f64) -> f64 {
     states.iter().map(&f).sum::<f64>() / states.len() as f64
 }
 
