@@ -156,6 +156,14 @@ fn bad_configs_give_clear_errors() {
     assert!(e.contains("minibatch_size"), "{e}");
     let e = err("gamma = [1\n");
     assert!(e.contains("x.toml"), "{e}");
+    let e = err("randomize_conditions = \"gusts\"\n");
+    assert!(e.contains("randomize_conditions") && e.contains("\"wind\""), "{e}");
+    // The old boolean form still reads; the named forms round-trip.
+    let both = PpoConfig::from_toml_str(EnvKind::Blimp, "randomize_conditions = true\n", "b.toml").unwrap();
+    assert!(both.randomize_conditions.random_wind() && both.randomize_conditions.random_buoyancy());
+    let wind = PpoConfig::from_toml_str(EnvKind::Blimp, "randomize_conditions = \"wind\"\n", "w.toml").unwrap();
+    assert!(wind.randomize_conditions.random_wind() && !wind.randomize_conditions.random_buoyancy());
+    assert!(wind.to_toml().contains("randomize_conditions = \"wind\""));
     // The original preset carries the authors' stored values.
     let o = PpoConfig::from_toml_str(EnvKind::Blimp, "preset = \"original\"\n", "o.toml").unwrap();
     assert_eq!((o.clip_coef, o.target_kl), (0.5, 0.02));
@@ -165,6 +173,10 @@ fn bad_configs_give_clear_errors() {
     let cfg = write_config(&root, "learning_rate = 1\n");
     let e = train(&opts(&root.join("run"), Some(cfg), 64), |_, _, _| {}).unwrap_err();
     assert!(matches!(e, TrainError::Ppo(_)) && e.to_string().contains("ppo.toml"), "{e}");
+    // Training conditions are the blimp's; the turtle refuses them.
+    let cfg = write_config(&root, "randomize_conditions = \"wind\"\n");
+    let e = train(&opts(&root.join("run-wind"), Some(cfg), 64), |_, _, _| {}).unwrap_err();
+    assert!(e.to_string().contains("blimp only"), "{e}");
     let _ = std::fs::remove_dir_all(&root);
 }
 
