@@ -174,7 +174,7 @@ fn bad_configs_give_clear_errors() {
     let e = train(&opts(&root.join("run"), Some(cfg), 64), |_, _, _| {}).unwrap_err();
     assert!(matches!(e, TrainError::Ppo(_)) && e.to_string().contains("ppo.toml"), "{e}");
     // Training conditions are the blimp's; the turtle refuses them.
-    let cfg = write_config(&root, "randomize_conditions = \"wind\"\n");
+    let cfg = write_config(&root, "randomize_conditions = \"wind\"\nepoch_steps = 64\n");
     let e = train(&opts(&root.join("run-wind"), Some(cfg), 64), |_, _, _| {}).unwrap_err();
     assert!(e.to_string().contains("blimp only"), "{e}");
     let _ = std::fs::remove_dir_all(&root);
