@@ -12,8 +12,11 @@ fn cpu_s() -> f64 {
 
 fn main() {
     let threads: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(1);
-    let (inf, upd) = blimpsim::rl::bench::network_rates(3, threads).expect("bench");
-    println!("wall: threads {threads}: inference {inf:.0} env-steps/s, update {upd:.0} samples/s");
+    let (inf, upd, upd2) = blimpsim::rl::bench::network_rates(3, threads).expect("bench");
+    println!(
+        "wall: threads {threads}: inference {inf:.0} env-steps/s, update {upd:.0} samples/s \
+         ({upd2:.0} with two update threads)"
+    );
     let mut ppo = blimpsim::rl::bench::blimp_learner(7).expect("learner");
     let obs: Vec<f32> = (0..56).map(|i| ((i % 7) as f32 - 3.0) * 0.1).collect();
     let mut state = ppo.zero_state(7);
@@ -23,12 +26,12 @@ fn main() {
         std::hint::black_box(ppo.policy_step(&obs, &mut state, Some(&mut rng)));
     }
     let c1 = cpu_s();
-    let (batches, _) = ppo.bench_update(128, 200).expect("update");
+    let (samples, _) = ppo.bench_update(128, 200, 1, 1).expect("update");
     let c2 = cpu_s();
     println!(
         "per CPU second: inference {:.0} env-steps/s, update {:.0} samples/s",
         (n * 7) as f64 / (c1 - c0),
-        (batches * 128) as f64 / (c2 - c1)
+        samples as f64 / (c2 - c1)
     );
     // Rollout: 7 blimp environments (H-infinity base, q ~ U(0, 1)) with the policy.
     use blimpsim::env::EnvKind;

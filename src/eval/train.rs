@@ -79,6 +79,8 @@ pub struct TrainingSummary {
     /// `OPENBLAS_NUM_THREADS` as the run saw it (the CLI pins it to 1).
     pub blas_threads: Option<String>,
     pub torch_threads: usize,
+    /// 2: the actor's update pass ran beside the critic's next one.
+    pub update_threads: usize,
     pub final_return: f64,
     pub final_success_rate: f64,
 }
@@ -124,6 +126,7 @@ pub fn training_envs(
             nav.reward_variant = cfg.reward_variant;
             nav.failure_penalty = cfg.failure_penalty;
             nav.max_waypoint_distance_m = Some(cfg.envelope_m);
+            nav.applied_thrust_max = (cfg.training_thrust_max < 1.0).then_some(cfg.training_thrust_max);
             if cfg.randomize_conditions.random_wind() {
                 nav.wind = WindSetting::Random { max_horizontal_mps: 1.0, max_vertical_mps: 0.1, turbulence: true };
             }
@@ -139,6 +142,9 @@ pub fn training_envs(
         EnvKind::Turtle => {
             if cfg.randomize_conditions != crate::rl::ppo::TrainingConditions::Nominal {
                 return Err(TrainError::Option("randomize_conditions applies to the blimp only".into()));
+            }
+            if cfg.training_thrust_max != 1.0 {
+                return Err(TrainError::Option("training_thrust_max applies to the blimp only".into()));
             }
             let tc = TurtleConfig { terminate_on_success: terminate, ..TurtleConfig::training() };
             for _ in 0..cfg.num_envs {
@@ -164,13 +170,17 @@ pub fn peak_rss_mb() -> f64 {
 }
 
 /// The differences between two configs that a resume refuses (all but a
-/// raised `steps_per_env`).
+/// raised `steps_per_env` and `update_threads`, which gives the same
+/// numbers either way).
 fn config_changes(old: &PpoConfig, new: &PpoConfig) -> Vec<String> {
     let a = toml::Table::try_from(old).unwrap_or_default();
     let b = toml::Table::try_from(new).unwrap_or_default();
     let mut out = Vec::new();
     for (k, va) in &a {
         let vb = b.get(k);
+        if k == "update_threads" {
+            continue;
+        }
         if k == "steps_per_env" {
             if new.steps_per_env < old.steps_per_env {
                 out.push(format!("steps_per_env {} < {} already configured", new.steps_per_env, old.steps_per_env));
@@ -284,6 +294,7 @@ pub fn train(
         blas: crate::rl::blas::live_blas(),
         blas_threads: std::env::var("OPENBLAS_NUM_THREADS").ok(),
         torch_threads: ppo.cfg.torch_threads,
+        update_threads: ppo.cfg.update_threads,
         final_return: last.map(|m| m.episode_return).unwrap_or(f64::NAN),
         final_success_rate: last.map(|m| m.success_rate).unwrap_or(f64::NAN),
     };

@@ -2,7 +2,11 @@
 //! - `ppo_inference_steps_per_s`: actor + critic forward and sampling for
 //!   7 environments batched, in env-steps/s;
 //! - `ppo_update_samples_per_s`: one critic and one actor gradient step on
-//!   a 128-sample minibatch, in samples/s;
+//!   a 128-sample minibatch, in samples/s, on one thread (the anchor's
+//!   setting);
+//! - `ppo_update_2threads_samples_per_s`: the same over 4 passes with the
+//!   actor's pass beside the critic's next (`update_threads = 2`, what
+//!   training uses);
 //! - `ppo_rollout_steps_per_s`: env-steps/s of a rollout through the given
 //!   vectorised runner with the policy in the loop.
 
@@ -32,16 +36,16 @@ pub fn blimp_learner(num_envs: usize) -> Result<Ppo, super::PpoError> {
     Ppo::new(cfg, run)
 }
 
-/// (inference env-steps/s, update samples/s), best of `rounds`, with
-/// libtorch on `torch_threads` threads.
-pub fn network_rates(rounds: usize, torch_threads: usize) -> Result<(f64, f64), super::PpoError> {
+/// (inference env-steps/s, update samples/s on one thread, on two), best
+/// of `rounds`, with libtorch on `torch_threads` threads.
+pub fn network_rates(rounds: usize, torch_threads: usize) -> Result<(f64, f64, f64), super::PpoError> {
     super::set_torch_threads(torch_threads);
     let n = 7;
     let ppo = blimp_learner(n)?;
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let obs: Vec<f32> = (0..n * 8).map(|i| ((i % 7) as f32 - 3.0) * 0.1).collect();
     let mut state = ppo.zero_state(n);
-    let (mut inf, mut upd) = (0.0f64, 0.0f64);
+    let (mut inf, mut upd, mut upd2) = (0.0f64, 0.0f64, 0.0f64);
     let mut ppo = ppo;
     for _ in 0..rounds.max(1) {
         let steps = 2000;
@@ -50,10 +54,12 @@ pub fn network_rates(rounds: usize, torch_threads: usize) -> Result<(f64, f64), 
             std::hint::black_box(ppo.policy_step(&obs, &mut state, Some(&mut rng)));
         }
         inf = inf.max((steps * n) as f64 / t.elapsed().as_secs_f64());
-        let (batches, secs) = ppo.bench_update(128, 40)?;
-        upd = upd.max((batches * 128) as f64 / secs);
+        let (samples, secs) = ppo.bench_update(128, 40, 1, 1)?;
+        upd = upd.max(samples as f64 / secs);
+        let (samples, secs) = ppo.bench_update(128, 20, 4, 2)?;
+        upd2 = upd2.max(samples as f64 / secs);
     }
-    Ok((inf, upd))
+    Ok((inf, upd, upd2))
 }
 
 /// Env-steps/s of `steps` rollout steps through `envs` with the blimp
@@ -79,7 +85,7 @@ pub fn figures<E: Env + 'static>(
     envs: &mut VecEnv<E>,
     rounds: usize,
 ) -> Result<Vec<(&'static str, f64, &'static str)>, super::PpoError> {
-    let (inf, upd) = network_rates(rounds, 1)?;
+    let (inf, upd, upd2) = network_rates(rounds, 1)?;
     let mut roll = 0.0f64;
     for r in 0..rounds.max(1) {
         roll = roll.max(rollout_rate(envs, 300, r as u64)?);
@@ -88,5 +94,6 @@ pub fn figures<E: Env + 'static>(
         ("ppo_rollout_steps_per_s", roll, "env-steps/s"),
         ("ppo_inference_steps_per_s", inf, "env-steps/s"),
         ("ppo_update_samples_per_s", upd, "samples/s"),
+        ("ppo_update_2threads_samples_per_s", upd2, "samples/s"),
     ])
 }

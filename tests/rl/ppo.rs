@@ -142,6 +142,73 @@ fn resume_continues_exactly_and_same_seed_repeats() {
     let _ = std::fs::remove_dir_all(&root);
 }
 
+/// The actor's update beside the critic's (`update_threads = 2`) gives the
+/// one-thread run's numbers bit for bit: with the KL stop firing (paper
+/// preset) and with advantages recomputed between passes (original preset).
+#[test]
+fn two_update_threads_train_exactly_as_one() {
+    let root = tmp("update-threads");
+    for (name, extra) in [("paper", "target_kl = 0.0005\npi_lr = 0.003\n"), ("original", "preset = \"original\"\n")] {
+        let mut runs = Vec::new();
+        for threads in [1, 2] {
+            let text = format!(
+                "num_envs = 2\nepoch_steps = 64\nupdate_epochs = 4\nminibatch_size = 32\nupdate_threads = {threads}\n{extra}"
+            );
+            let dir = root.join(format!("{name}-{threads}"));
+            let cfg = write_config(&root, &text);
+            let mut o = opts(&dir, Some(cfg), 128);
+            o.env = EnvKind::Blimp;
+            o.base = ControllerKind::Hinf;
+            o.q_dist = QDistribution::Uniform { low: 0.0, high: 1.0 };
+            train(&o, |_, _, _| {}).unwrap();
+            runs.push(dir);
+        }
+        let (one, two) = (metrics_without_time(&runs[0]), metrics_without_time(&runs[1]));
+        assert_eq!(one, two, "{name}: metrics");
+        let agent =
+            |d: &PathBuf| blimpsim::rl::PolicyAgent::new(std::sync::Arc::new(blimpsim::rl::Policy::load(d).unwrap()));
+        let (mut a, mut b) = (agent(&runs[0]), agent(&runs[1]));
+        for k in 0..5 {
+            let obs: Vec<f64> = (0..8).map(|i| ((i * 7 + k * 3) as f64 * 0.37).sin()).collect();
+            assert_eq!(a.act(&obs), b.act(&obs), "{name}: the trained actors differ");
+        }
+        if name == "paper" {
+            // 4 passes x 4 minibatches = 16 actor steps unless the KL stop fired.
+            let col = one[0].split(',').position(|c| c == "actor_steps").unwrap();
+            let steps: Vec<u64> = one[1..].iter().map(|l| l.split(',').nth(col).unwrap().parse().unwrap()).collect();
+            assert!(steps.iter().any(|&s| s < 16), "the KL stop must fire: actor steps {steps:?}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+/// `training_thrust_max` caps what reaches the plant in the training
+/// environments (full thrust asked, noise included), and only there.
+#[test]
+fn the_training_thrust_cap_reaches_the_plant() {
+    let applied_thrust = |cap: f64| {
+        let mut cfg = PpoConfig::paper(EnvKind::Blimp);
+        cfg.num_envs = 1;
+        cfg.training_thrust_max = cap;
+        let mut envs = blimpsim::eval::train::training_envs(
+            EnvKind::Blimp,
+            ControllerKind::Hinf,
+            QDistribution::Const(0.0),
+            &cfg,
+            &blimpsim::physics::default_model_path(),
+        )
+        .unwrap();
+        envs[0].reset(1).unwrap();
+        (0..20)
+            .map(|_| envs[0].step(&[0.0, 0.0, -1.0, 1.0]).unwrap().info.applied_command[3].abs())
+            .fold(0.0f64, f64::max)
+    };
+    let full = applied_thrust(1.0);
+    let capped = applied_thrust(0.4);
+    assert!(full > 0.9, "uncapped training applies (nearly) full thrust: {full}");
+    assert!((capped - 0.4).abs() < 1e-12, "the cap holds: {capped}");
+}
+
 #[test]
 fn bad_configs_give_clear_errors() {
     let root = tmp("badcfg");
@@ -156,6 +223,10 @@ fn bad_configs_give_clear_errors() {
     assert!(e.contains("minibatch_size"), "{e}");
     let e = err("gamma = [1\n");
     assert!(e.contains("x.toml"), "{e}");
+    let e = err("training_thrust_max = 1.5\n");
+    assert!(e.contains("training_thrust_max") && e.contains("(0, 1]"), "{e}");
+    let e = err("update_threads = 3\n");
+    assert!(e.contains("update_threads = 3") && e.contains("1 or 2"), "{e}");
     let e = err("randomize_conditions = \"gusts\"\n");
     assert!(e.contains("randomize_conditions") && e.contains("\"wind\""), "{e}");
     // The old boolean form still reads; the named forms round-trip.
@@ -177,6 +248,9 @@ fn bad_configs_give_clear_errors() {
     let cfg = write_config(&root, "randomize_conditions = \"wind\"\nepoch_steps = 64\n");
     let e = train(&opts(&root.join("run-wind"), Some(cfg), 64), |_, _, _| {}).unwrap_err();
     assert!(e.to_string().contains("blimp only"), "{e}");
+    let cfg = write_config(&root, "training_thrust_max = 0.4\nepoch_steps = 64\n");
+    let e = train(&opts(&root.join("run-cap"), Some(cfg), 64), |_, _, _| {}).unwrap_err();
+    assert!(e.to_string().contains("training_thrust_max applies to the blimp only"), "{e}");
     let _ = std::fs::remove_dir_all(&root);
 }
 

@@ -108,8 +108,12 @@ pub fn figures(
     // PPO: 7 blimp environments (the paper's N_env) with the policy in the loop.
     let envs = (0..7).map(|_| blimp_env(model, BlimpNavConfig::training())).collect::<Result<Vec<_>, BenchError>>()?;
     let mut seven = VecEnv::new(envs, 0)?;
-    for (name, value, unit) in crate::rl::bench::figures(&mut seven, options.rounds.min(3))? {
+    let ppo = crate::rl::bench::figures(&mut seven, options.rounds.min(3))?;
+    let rate = |key: &str| ppo.iter().find(|f| f.0 == key).map_or(f64::NAN, |f| f.1);
+    let update_ratio = rate("ppo_update_2threads_samples_per_s") / rate("ppo_update_samples_per_s");
+    for (name, value, unit) in ppo {
         report.add(name, value, unit);
     }
+    report.add_ratio("ppo_update_2_threads_over_1", update_ratio);
     Ok(())
 }

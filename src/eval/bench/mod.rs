@@ -55,14 +55,15 @@ impl BenchReport {
 
 impl std::fmt::Display for BenchReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        writeln!(f, "{:<28} {:>14}  unit", "figure", "value")?;
+        let width = self.figures.iter().chain(&self.ratios).map(|x| x.name.len()).max().unwrap_or(0).max(28);
+        writeln!(f, "{:<width$} {:>14}  unit", "figure", "value")?;
         for x in &self.figures {
             let precision = if x.value.abs() >= 100.0 { 1 } else { 4 };
-            writeln!(f, "{:<28} {:>14.*}  {}", x.name, precision, x.value, x.unit)?;
+            writeln!(f, "{:<width$} {:>14.*}  {}", x.name, precision, x.value, x.unit)?;
         }
         write!(f, "ratios")?;
         for x in &self.ratios {
-            write!(f, "\n  {:<26} {:>14.3}", x.name, x.value)?;
+            write!(f, "\n  {:<w$} {:>14.3}", x.name, x.value, w = width - 2)?;
         }
         Ok(())
     }
