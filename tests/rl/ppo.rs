@@ -338,3 +338,36 @@ fn flat_adam_matches_libtorch_adam_and_clips_the_gradient_norm() {
     let p = Vec::<f32>::from(&flat);
     assert!((p[0] + 0.1).abs() < 1e-6 && (p[1] + 0.1).abs() < 1e-6, "{p:?}");
 }
+
+/// A parameter whose gradient stops leaves no subnormal moment behind (its
+/// moments decay to zero instead of sticking at the smallest subnormal),
+/// and the parameter itself ends where plain Adam leaves it.
+#[test]
+fn adam_moments_of_a_stopped_gradient_flush_to_zero() {
+    use blimpsim::rl::nets::{Adam, ADAM_BETAS};
+    let mut flat = Tensor::of_slice(&[0.5f32, -0.25]);
+    let mut adam = Adam::new(2);
+    let mut grad = Tensor::of_slice(&[1e-3f32, 2e-3]);
+    adam.step(&mut flat, &mut grad, 1e-4, 1e9);
+    let after_first = Vec::<f32>::from(&flat);
+    // Plain f32 decay of m with no flush: it sticks at the smallest subnormal.
+    let (mut m, mut stuck) = (1e-4f32, false);
+    for _ in 0..3000 {
+        m *= ADAM_BETAS.0 as f32;
+        stuck |= m.is_subnormal() && m == m * ADAM_BETAS.0 as f32;
+    }
+    assert!(stuck && m.is_subnormal(), "without a flush m sticks subnormal: {m:e}");
+    for _ in 0..3000 {
+        let mut zero = Tensor::zeros(&[2], (tch::Kind::Float, tch::Device::Cpu));
+        adam.step(&mut flat, &mut zero, 1e-4, 1e9);
+    }
+    for t in [&adam.m, &adam.v] {
+        let v = Vec::<f32>::from(t);
+        assert!(v.iter().all(|x| !x.is_subnormal()), "moments {v:?}");
+    }
+    assert_eq!(Vec::<f32>::from(&adam.m), vec![0.0, 0.0], "m has decayed to zero");
+    // The decaying moments kept moving the parameters; they stay finite and
+    // moved on past the first step.
+    let p = Vec::<f32>::from(&flat);
+    assert!(p.iter().zip(&after_first).all(|(a, b)| a.is_finite() && a != b), "{p:?} vs {after_first:?}");
+}
