@@ -80,12 +80,33 @@ pub struct BlimpRewardWeights {
     pub track_z: f64,
     pub track_l: f64,
     pub track_yaw: f64,
+    /// The value of Delta rule 4 (agent and controller tilt the servo the
+    /// same way): the paper's +1. Not written when it is the paper's, so
+    /// logs of paper runs are unchanged.
+    #[serde(default = "paper_agreement_bonus", skip_serializing_if = "is_paper_agreement_bonus")]
+    pub agreement_bonus: f64,
+}
+
+fn paper_agreement_bonus() -> f64 {
+    1.0
+}
+
+fn is_paper_agreement_bonus(v: &f64) -> bool {
+    *v == 1.0
 }
 
 impl Default for BlimpRewardWeights {
     /// (w_success, w_track, w_penalty) = (500, 1, 10), (w_z, w_l, w_theta) = (2, 5, 2).
     fn default() -> Self {
-        Self { success: 500.0, track: 1.0, penalty: 10.0, track_z: 2.0, track_l: 5.0, track_yaw: 2.0 }
+        Self {
+            success: 500.0,
+            track: 1.0,
+            penalty: 10.0,
+            track_z: 2.0,
+            track_l: 5.0,
+            track_yaw: 2.0,
+            agreement_bonus: paper_agreement_bonus(),
+        }
     }
 }
 
@@ -146,6 +167,11 @@ pub struct Penalty {
 /// 4. +1 if a_eps u_eps > 0;
 /// 5. -0.5 if u_eta = -1, u_eps = 0.5 and a_eps > 0.7.
 pub fn delta_penalty(a: &[f64; 4], u: &[f64; 4]) -> Penalty {
+    delta_penalty_with(a, u, paper_agreement_bonus())
+}
+
+/// [`delta_penalty`] with rule 4 worth `agreement_bonus` instead of +1.
+pub fn delta_penalty_with(a: &[f64; 4], u: &[f64; 4], agreement_bonus: f64) -> Penalty {
     let (z, e, s, t) = (ch::RUDDER, ch::ELEVATOR, ch::SERVO, ch::THRUST);
     let fired = [
         a[z] * u[z] < 0.0 && (a[z] - u[z]).abs() > PENALTY_SIMILARITY,
@@ -154,8 +180,8 @@ pub fn delta_penalty(a: &[f64; 4], u: &[f64; 4]) -> Penalty {
         a[s] * u[s] > 0.0,
         (u[e] + 1.0).abs() < EQ_TOL && (u[s] - 0.5).abs() < EQ_TOL && a[s] > 0.7,
     ];
-    const VALUES: [f64; 5] = [-0.5, -0.5, -0.5, 1.0, -0.5];
-    let total = fired.iter().zip(VALUES).filter(|(f, _)| **f).map(|(_, v)| v).sum();
+    let values = [-0.5, -0.5, -0.5, agreement_bonus, -0.5];
+    let total = fired.iter().zip(values).filter(|(f, _)| **f).map(|(_, v)| v).sum();
     Penalty { total, fired }
 }
 
@@ -171,7 +197,7 @@ pub fn blimp_reward_terms(
     vec![
         RewardTerm::new("success", w.success, if triggered { 1.0 } else { 0.0 }),
         RewardTerm::new("track", w.track, tracking_reward(rel, w)),
-        RewardTerm::new("penalty", w.penalty, delta_penalty(a, u).total),
+        RewardTerm::new("penalty", w.penalty, delta_penalty_with(a, u, w.agreement_bonus).total),
     ]
 }
 

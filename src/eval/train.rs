@@ -127,6 +127,7 @@ pub fn training_envs(
             nav.failure_penalty = cfg.failure_penalty;
             nav.max_waypoint_distance_m = Some(cfg.envelope_m);
             nav.applied_thrust_max = (cfg.training_thrust_max < 1.0).then_some(cfg.training_thrust_max);
+            nav.reward.agreement_bonus = cfg.agreement_bonus;
             if cfg.randomize_conditions.random_wind() {
                 nav.wind = WindSetting::Random { max_horizontal_mps: 1.0, max_vertical_mps: 0.1, turbulence: true };
             }
@@ -143,8 +144,10 @@ pub fn training_envs(
             if cfg.randomize_conditions != crate::rl::ppo::TrainingConditions::Nominal {
                 return Err(TrainError::Option("randomize_conditions applies to the blimp only".into()));
             }
-            if cfg.training_thrust_max != 1.0 {
-                return Err(TrainError::Option("training_thrust_max applies to the blimp only".into()));
+            if cfg.training_thrust_max != 1.0 || cfg.agreement_bonus != 1.0 {
+                return Err(TrainError::Option(
+                    "training_thrust_max and agreement_bonus apply to the blimp only".into(),
+                ));
             }
             let tc = TurtleConfig { terminate_on_success: terminate, ..TurtleConfig::training() };
             for _ in 0..cfg.num_envs {

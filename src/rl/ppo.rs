@@ -152,6 +152,10 @@ pub struct PpoConfig {
     /// range, as the original trained; 0.4: the coil test's cap).
     #[serde(default = "one")]
     pub training_thrust_max: f64,
+    /// Blimp: the value of the paper's Delta rule 4 (+1 while agent and
+    /// controller tilt the servo the same way; 0 drops it, a probe).
+    #[serde(default = "one")]
+    pub agreement_bonus: f64,
     // --- rollout ---
     pub num_envs: usize,
     /// Steps per environment over the whole run (N_step).
@@ -240,6 +244,7 @@ impl PpoConfig {
             failure_penalty: if blimp { -100.0 } else { 0.0 },
             envelope_m: 173.2,
             training_thrust_max: 1.0,
+            agreement_bonus: 1.0,
             randomize_conditions: TrainingConditions::Nominal,
             num_envs: if blimp { 7 } else { 8 },
             steps_per_env: if blimp { 86_400 } else { 50_000 },
@@ -337,6 +342,9 @@ impl PpoConfig {
         pos(self.clip_coef, "clip_coef")?;
         pos(self.max_grad_norm, "max_grad_norm")?;
         pos(self.envelope_m, "envelope_m")?;
+        if !self.agreement_bonus.is_finite() {
+            return Err(format!("agreement_bonus = {}: must be finite", self.agreement_bonus));
+        }
         if !(self.training_thrust_max > 0.0 && self.training_thrust_max <= 1.0) {
             return Err(format!("training_thrust_max = {}: expected a value in (0, 1]", self.training_thrust_max));
         }

@@ -70,6 +70,30 @@ fn delta_rules_see_the_clamped_action() {
     assert!((r.info.mixed_command[2] + 0.25).abs() < 1e-12);
 }
 
+/// Delta rule 4 is worth `agreement_bonus`: +1 (the paper's) by default, 0
+/// drops it, and the rest of Delta is unchanged.
+#[test]
+fn the_agreement_bonus_sets_delta_rule_four() {
+    let penalty_of = |bonus: f64, action: &[f64]| {
+        let (ctl, _) = ConstController::boxed(&[0.0, 0.0, 0.5, 0.0]);
+        let mut cfg = BlimpNavConfig::training();
+        cfg.reward.agreement_bonus = bonus;
+        let mut env =
+            blimp_nav_env(cfg, KinematicBlimp::new(), ctl, QDistribution::Const(0.5), QMode::PerEpisode).unwrap();
+        env.reset(2).unwrap();
+        let r = env.step(action).unwrap();
+        r.info.reward_terms.iter().find(|t| t.name == "penalty").unwrap().raw
+    };
+    // Servo 0.8 with u_servo 0.5: rule 4 fires; thrust -0.5 keeps rule 3 quiet.
+    let agree = [0.0, 0.0, 0.8, -0.5];
+    assert_eq!(penalty_of(1.0, &agree), 1.0);
+    assert_eq!(penalty_of(0.0, &agree), 0.0);
+    assert_eq!(penalty_of(2.5, &agree), 2.5);
+    // Rule 3 alone (a_eps a_delta > 0, servo against u): the bonus does not enter.
+    assert_eq!(penalty_of(0.0, &[0.0, 0.0, -0.8, -0.5]), -0.5);
+    assert_eq!(penalty_of(1.0, &[0.0, 0.0, -0.8, -0.5]), -0.5);
+}
+
 #[test]
 fn turtle_terminates_on_success() {
     let (ctl, _) = ConstController::boxed(&[0.0, 0.0]);

@@ -209,6 +209,40 @@ fn the_training_thrust_cap_reaches_the_plant() {
     assert!((capped - 0.4).abs() < 1e-12, "the cap holds: {capped}");
 }
 
+/// `agreement_bonus` from the trainer config reaches the training reward:
+/// the same actions earn Delta rule 4 with the paper's value and nothing
+/// without it.
+#[test]
+fn the_agreement_bonus_reaches_the_training_reward() {
+    let penalties = |bonus: f64| {
+        let mut cfg = PpoConfig::paper(EnvKind::Blimp);
+        cfg.num_envs = 1;
+        cfg.agreement_bonus = bonus;
+        let mut envs = blimpsim::eval::train::training_envs(
+            EnvKind::Blimp,
+            ControllerKind::Hinf,
+            QDistribution::Const(0.5),
+            &cfg,
+            &blimpsim::physics::default_model_path(),
+        )
+        .unwrap();
+        envs[0].reset(4).unwrap();
+        let mut action = vec![0.0; 4];
+        (0..30)
+            .map(|_| {
+                let r = envs[0].step(&action).unwrap();
+                // Copy the controller's command: its servo sign agrees next step.
+                action = r.info.base_command.clone();
+                r.info.reward_terms.iter().find(|t| t.name == "penalty").unwrap().raw
+            })
+            .collect::<Vec<f64>>()
+    };
+    let (paper, none) = (penalties(1.0), penalties(0.0));
+    let diff: Vec<f64> = paper.iter().zip(&none).map(|(p, n)| p - n).collect();
+    assert!(diff.iter().all(|d| *d == 0.0 || *d == 1.0), "{diff:?}");
+    assert!(diff.iter().filter(|d| **d == 1.0).count() > 20, "rule 4 fires on agreeing steps: {diff:?}");
+}
+
 #[test]
 fn bad_configs_give_clear_errors() {
     let root = tmp("badcfg");
@@ -225,6 +259,8 @@ fn bad_configs_give_clear_errors() {
     assert!(e.contains("x.toml"), "{e}");
     let e = err("training_thrust_max = 1.5\n");
     assert!(e.contains("training_thrust_max") && e.contains("(0, 1]"), "{e}");
+    let e = err("agreement_bonus = inf\n");
+    assert!(e.contains("agreement_bonus"), "{e}");
     let e = err("update_threads = 3\n");
     assert!(e.contains("update_threads = 3") && e.contains("1 or 2"), "{e}");
     let e = err("randomize_conditions = \"gusts\"\n");
@@ -250,7 +286,7 @@ fn bad_configs_give_clear_errors() {
     assert!(e.to_string().contains("blimp only"), "{e}");
     let cfg = write_config(&root, "training_thrust_max = 0.4\nepoch_steps = 64\n");
     let e = train(&opts(&root.join("run-cap"), Some(cfg), 64), |_, _, _| {}).unwrap_err();
-    assert!(e.to_string().contains("training_thrust_max applies to the blimp only"), "{e}");
+    assert!(e.to_string().contains("training_thrust_max and agreement_bonus apply to the blimp only"), "{e}");
     let _ = std::fs::remove_dir_all(&root);
 }
 

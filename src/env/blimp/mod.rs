@@ -45,8 +45,8 @@
 
 use super::api::{BoxSpace, Conditions, EnvError, Event, FailureReason, Pose, RewardTerm, StepInfo};
 use super::blimp_task::{
-    add_observation_noise, blimp_reward_terms, delta_penalty, relative, scaled_task_state, to4, tracking_reward_of,
-    Relative, RewardVariant,
+    add_observation_noise, blimp_reward_terms, delta_penalty_with, relative, scaled_task_state, to4,
+    tracking_reward_of, Relative, RewardVariant,
 };
 use super::mixer::{QDistribution, QMode};
 use super::residual::{MixedEnv, MixedStep, ResidualTask, TaskOutcome};
@@ -215,7 +215,11 @@ impl<D: BlimpDynamics> BlimpNav<D> {
             out.reward_terms = vec![
                 RewardTerm::new("success", w.success, 0.0),
                 RewardTerm::new("track", w.track, -(w.track_z + w.track_l + w.track_yaw)),
-                RewardTerm::new("penalty", w.penalty, delta_penalty(&to4(s.action), &to4(s.base_command)).total),
+                RewardTerm::new(
+                    "penalty",
+                    w.penalty,
+                    delta_penalty_with(&to4(s.action), &to4(s.base_command), w.agreement_bonus).total,
+                ),
             ];
             if self.cfg.failure_penalty != 0.0 {
                 out.reward_terms.push(RewardTerm::new("failure", 1.0, self.cfg.failure_penalty));
