@@ -133,6 +133,11 @@ impl Net {
         (self.head(&h2), h2, c2)
     }
 
+    /// (output, h', c') for the rows `idx` of a stored batch (a minibatch).
+    pub fn forward_rows(&self, x: &Tensor, h: &Tensor, c: &Tensor, idx: &Tensor) -> (Tensor, Tensor, Tensor) {
+        self.forward(&x.index_select(0, idx), &h.index_select(0, idx), &c.index_select(0, idx))
+    }
+
     /// The actor's log-sigma, [1, output].
     pub fn log_sigma(&self) -> &Tensor {
         self.params.last().expect("actor has a log-sigma")

@@ -1082,11 +1082,7 @@ fn critic_pass(
 ) {
     for chunk in order.chunks(cfg.minibatch_size) {
         let idx = Tensor::of_slice(chunk);
-        let (v, _, _) = critic.forward(
-            &data.obs.index_select(0, &idx),
-            &data.h.index_select(0, &idx),
-            &data.c.index_select(0, &idx),
-        );
+        let (v, _, _) = critic.forward_rows(&data.obs, &data.h, &data.c, &idx);
         let loss = (v.view([-1]) - data.ret.index_select(0, &idx)).square().mean(Kind::Float);
         critic.zero_grad();
         loss.backward();
@@ -1113,11 +1109,7 @@ fn actor_pass(
     }
     for chunk in order.chunks(cfg.minibatch_size) {
         let idx = Tensor::of_slice(chunk);
-        let (mu, _, _) = actor.forward(
-            &data.obs.index_select(0, &idx),
-            &data.h.index_select(0, &idx),
-            &data.c.index_select(0, &idx),
-        );
+        let (mu, _, _) = actor.forward_rows(&data.obs, &data.h, &data.c, &idx);
         let ls = actor.log_sigma();
         let a = data.actions.index_select(0, &idx);
         let z = (a - &mu) * (-ls).exp();

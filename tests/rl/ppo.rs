@@ -182,26 +182,32 @@ fn two_update_threads_train_exactly_as_one() {
     let _ = std::fs::remove_dir_all(&root);
 }
 
+/// One blimp training environment (H-infinity base) of a paper config
+/// changed by `edit`, reset with `seed`.
+fn one_training_env(edit: impl FnOnce(&mut PpoConfig), q: QDistribution, seed: u64) -> Box<dyn blimpsim::env::Env> {
+    let mut cfg = PpoConfig::paper(EnvKind::Blimp);
+    cfg.num_envs = 1;
+    edit(&mut cfg);
+    let mut envs = blimpsim::eval::train::training_envs(
+        EnvKind::Blimp,
+        ControllerKind::Hinf,
+        q,
+        &cfg,
+        &blimpsim::physics::default_model_path(),
+    )
+    .unwrap();
+    let mut env = envs.remove(0);
+    env.reset(seed).unwrap();
+    env
+}
+
 /// `training_thrust_max` caps what reaches the plant in the training
 /// environments (full thrust asked, noise included), and only there.
 #[test]
 fn the_training_thrust_cap_reaches_the_plant() {
     let applied_thrust = |cap: f64| {
-        let mut cfg = PpoConfig::paper(EnvKind::Blimp);
-        cfg.num_envs = 1;
-        cfg.training_thrust_max = cap;
-        let mut envs = blimpsim::eval::train::training_envs(
-            EnvKind::Blimp,
-            ControllerKind::Hinf,
-            QDistribution::Const(0.0),
-            &cfg,
-            &blimpsim::physics::default_model_path(),
-        )
-        .unwrap();
-        envs[0].reset(1).unwrap();
-        (0..20)
-            .map(|_| envs[0].step(&[0.0, 0.0, -1.0, 1.0]).unwrap().info.applied_command[3].abs())
-            .fold(0.0f64, f64::max)
+        let mut env = one_training_env(|c| c.training_thrust_max = cap, QDistribution::Const(0.0), 1);
+        (0..20).map(|_| env.step(&[0.0, 0.0, -1.0, 1.0]).unwrap().info.applied_command[3].abs()).fold(0.0f64, f64::max)
     };
     let full = applied_thrust(1.0);
     let capped = applied_thrust(0.4);
@@ -215,22 +221,11 @@ fn the_training_thrust_cap_reaches_the_plant() {
 #[test]
 fn the_agreement_bonus_reaches_the_training_reward() {
     let penalties = |bonus: f64| {
-        let mut cfg = PpoConfig::paper(EnvKind::Blimp);
-        cfg.num_envs = 1;
-        cfg.agreement_bonus = bonus;
-        let mut envs = blimpsim::eval::train::training_envs(
-            EnvKind::Blimp,
-            ControllerKind::Hinf,
-            QDistribution::Const(0.5),
-            &cfg,
-            &blimpsim::physics::default_model_path(),
-        )
-        .unwrap();
-        envs[0].reset(4).unwrap();
+        let mut env = one_training_env(|c| c.agreement_bonus = bonus, QDistribution::Const(0.5), 4);
         let mut action = vec![0.0; 4];
         (0..30)
             .map(|_| {
-                let r = envs[0].step(&action).unwrap();
+                let r = env.step(&action).unwrap();
                 // Copy the controller's command: its servo sign agrees next step.
                 action = r.info.base_command.clone();
                 r.info.reward_terms.iter().find(|t| t.name == "penalty").unwrap().raw
