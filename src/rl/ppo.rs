@@ -150,11 +150,9 @@ pub struct PpoConfig {
     pub randomize_conditions: TrainingConditions,
     /// Blimp: the cap on the applied |thrust| in training (1: the full
     /// range, as the original trained; 0.4: the coil test's cap).
-    #[serde(default = "one")]
     pub training_thrust_max: f64,
     /// Blimp: the value of the paper's Delta rule 4 (+1 while agent and
     /// controller tilt the servo the same way; 0 drops it, a probe).
-    #[serde(default = "one")]
     pub agreement_bonus: f64,
     // --- rollout ---
     pub num_envs: usize,
@@ -198,16 +196,7 @@ pub struct PpoConfig {
     pub env_threads: usize,
     /// 2: the actor's update pass runs beside the critic's next one (the
     /// same numbers as 1, in less wall time on two cores).
-    #[serde(default = "two")]
     pub update_threads: usize,
-}
-
-fn two() -> usize {
-    2
-}
-
-fn one() -> f64 {
-    1.0
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -955,34 +944,33 @@ impl Ppo {
             let (a, _) = Self::advantages(&cfg, buf, &values, cfg.num_envs);
             actor_data.adv = f32s(&a);
         };
-        let passes = orders.len();
-        if cfg.update_threads <= 1 || passes == 0 {
-            for o in &orders {
-                critic_pass(critic, critic_opt, &critic_data, o, &cfg, v_lr, &mut value);
-                if cfg.recompute_advantages {
-                    recompute(critic, &critic_data, &mut actor_data);
-                }
-                actor_pass(actor, actor_opt, &actor_data, o, &cfg, pi_lr, &mut pi);
+        // Critic pass k + 1 follows actor pass k on one thread and runs
+        // beside it on two; either way it comes after the advantages of pass k.
+        if let Some(first) = orders.first() {
+            critic_pass(critic, critic_opt, &critic_data, first, &cfg, v_lr, &mut value);
+        }
+        for (k, this_pass) in orders.iter().enumerate() {
+            if cfg.recompute_advantages {
+                recompute(critic, &critic_data, &mut actor_data);
             }
-        } else {
-            critic_pass(critic, critic_opt, &critic_data, &orders[0], &cfg, v_lr, &mut value);
-            for k in 0..passes {
-                if cfg.recompute_advantages {
-                    recompute(critic, &critic_data, &mut actor_data);
+            let next = orders.get(k + 1);
+            if cfg.update_threads <= 1 {
+                actor_pass(actor, actor_opt, &actor_data, this_pass, &cfg, pi_lr, &mut pi);
+                if let Some(o) = next {
+                    critic_pass(critic, critic_opt, &critic_data, o, &cfg, v_lr, &mut value);
                 }
-                let next = orders.get(k + 1);
-                std::thread::scope(|scope| {
-                    // The actor's data goes over as `&mut`: a tch Tensor is Send but not Sync.
-                    let (data, cfg_ref, pi_ref, this_pass) = (&mut actor_data, &cfg, &mut pi, orders[k].as_slice());
-                    let (actor, actor_opt) = (&mut *actor, &mut *actor_opt);
-                    let worker =
-                        scope.spawn(move || actor_pass(actor, actor_opt, data, this_pass, cfg_ref, pi_lr, pi_ref));
-                    if let Some(o) = next {
-                        critic_pass(critic, critic_opt, &critic_data, o, &cfg, v_lr, &mut value);
-                    }
-                    worker.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-                });
+                continue;
             }
+            std::thread::scope(|scope| {
+                // The actor's data goes over as `&mut`: a tch Tensor is Send but not Sync.
+                let (data, cfg_ref, pi_ref) = (&mut actor_data, &cfg, &mut pi);
+                let (actor, actor_opt) = (&mut *actor, &mut *actor_opt);
+                let worker = scope.spawn(move || actor_pass(actor, actor_opt, data, this_pass, cfg_ref, pi_lr, pi_ref));
+                if let Some(o) = next {
+                    critic_pass(critic, critic_opt, &critic_data, o, &cfg, v_lr, &mut value);
+                }
+                worker.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+            });
         }
         let k = pi.steps.max(1) as f64;
         Ok(UpdateStats {
