@@ -1,0 +1,79 @@
+"""Type stubs of the Rust extension ``blimpsim._core`` (hand-written; the
+pytest suite checks them against the module with ``mypy.stubtest``-style
+introspection in tests/test_stubs.py)."""
+
+import os
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+class BlimpError(Exception): ...
+class ConfigError(BlimpError, ValueError): ...
+class ActionError(BlimpError, ValueError): ...
+class NeedsResetError(BlimpError, RuntimeError): ...
+class SimulationError(BlimpError, RuntimeError): ...
+
+def episode_seed(base_seed: int, index: int, episode: int) -> int:
+    """The seed of episode ``episode`` of env ``index`` of a vector reset with ``base_seed``."""
+
+def native_vec_steps_per_s(
+    task: str, kwargs: dict[str, Any], num_envs: int, threads: int, steps: int, seed: int = 0
+) -> float:
+    """Env steps/s of the envs in the Rust ``VecEnv`` stepped from Rust (random actions)."""
+
+def native_step_s(task: str, kwargs: dict[str, Any], steps: int, seed: int = 0) -> float:
+    """Seconds per ``step`` of one env called from Rust (random actions)."""
+
+class Env:
+    """One environment; ``task`` is "coil", "waypoints" or "turtle"."""
+
+    def __init__(self, task: str, kwargs: dict[str, Any], command_line: list[str] | None = None) -> None: ...
+    def observation_bounds(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+    def action_bounds(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+    def config(self) -> dict[str, Any]: ...
+    def reset(self, seed: int) -> tuple[npt.NDArray[np.float32], dict[str, Any]]: ...
+    def step(
+        self, action: npt.ArrayLike
+    ) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]: ...
+    def close(self) -> None: ...
+    @property
+    def seed(self) -> int: ...
+
+class VecEnv:
+    """``num_envs`` environments on ``threads`` threads (0: every core)."""
+
+    def __init__(self, task: str, kwargs: dict[str, Any], num_envs: int, threads: int = 0) -> None: ...
+    @property
+    def num_envs(self) -> int: ...
+    @property
+    def threads(self) -> int: ...
+    def observation_bounds(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+    def action_bounds(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+    def reset(self, seed: int) -> tuple[npt.NDArray[np.float32], dict[str, Any]]: ...
+    def send(self, actions: npt.ArrayLike) -> None: ...
+    def recv(
+        self,
+    ) -> tuple[
+        npt.NDArray[np.float32], npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.bool_], dict[str, Any]
+    ]: ...
+    def step(
+        self, actions: npt.ArrayLike
+    ) -> tuple[
+        npt.NDArray[np.float32], npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.bool_], dict[str, Any]
+    ]: ...
+
+class Renderer:
+    """Frames of a blimp env (OSMesa); stays on the thread that made it."""
+
+    def __init__(
+        self,
+        model: str | os.PathLike[str],
+        width: int = 640,
+        height: int = 480,
+        camera: str = "follow",
+        overlay: bool = True,
+    ) -> None: ...
+    def draw(self, env: Env) -> npt.NDArray[np.uint8]: ...

@@ -1,0 +1,30 @@
+"""render_mode="rgb_array": OSMesa frames of the blimp."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+
+def test_rgb_array_frames_show_the_flight():
+    env = gym.make("blimpsim/BlimpCoil-v0", render_mode="rgb_array", width=160, height=120)
+    env.reset(seed=0)
+    first = env.render()
+    assert first.shape == (120, 160, 3) and first.dtype == np.uint8
+    assert first.std() > 5, "a frame with structure, not a blank buffer"
+    for _ in range(50):
+        env.step(np.zeros(4, np.float32))
+    later = env.render()
+    assert later.shape == first.shape and not np.array_equal(first, later)
+    # The active waypoint is drawn pure red somewhere in the top camera's view.
+    top = gym.make("blimpsim/BlimpCoil-v0", render_mode="rgb_array", width=200, height=150, camera="top")
+    top.reset(seed=0)
+    f = top.render().astype(int)
+    red = (f[..., 0] > 150) & (f[..., 1] < 60) & (f[..., 2] < 60)
+    assert red.sum() > 0
+    env.close()
+    top.close()
+
+
+def test_turtle_does_not_render():
+    with pytest.raises(ValueError, match="render_mode"):
+        gym.make("blimpsim/Turtle-v0", render_mode="rgb_array")
