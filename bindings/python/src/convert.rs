@@ -22,7 +22,11 @@ pub fn action_of(py: Python<'_>, a: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
     }
     let np = py.import(intern!(py, "numpy"))?;
     let arr = np.call_method1(intern!(py, "asarray"), (a, intern!(py, "float64"))).map_err(|_| {
-        crate::errors::error(py, "ActionError", format!("action must be an array of numbers, got {}", a.repr().map(|r| r.to_string()).unwrap_or_default()))
+        crate::errors::error(
+            py,
+            "ActionError",
+            format!("action must be an array of numbers, got {}", a.repr().map(|r| r.to_string()).unwrap_or_default()),
+        )
     })?;
     match arr.cast::<PyArray1<f64>>() {
         Ok(arr) => Ok(arr.readonly().as_array().to_vec()),

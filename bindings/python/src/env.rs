@@ -8,7 +8,7 @@ use crate::convert::{action_of, f32_array, step_info};
 use crate::errors::{chain, env_error, error, run};
 use crate::spec::{Spec, Task};
 use crate::task::{Inner, TaskEnv};
-use blimpsim::env::api::{Env as _, Event, Observation, StepResult};
+use blimpsim::env::api::{Env as _, EnvError, Event, Observation, StepResult};
 use blimpsim::eval::logged;
 use blimpsim::log::{EventRecord, LogError, RecordBuilder, RunLogWriter, RunMetadata};
 use blimpsim::render::FrameState;
@@ -200,7 +200,12 @@ impl Env {
     /// "turtle"; kwargs as the registered envs document them.
     #[new]
     #[pyo3(signature = (task, kwargs, command_line = None))]
-    fn new(py: Python<'_>, task: &str, kwargs: &Bound<'_, PyDict>, command_line: Option<Vec<String>>) -> PyResult<Self> {
+    fn new(
+        py: Python<'_>,
+        task: &str,
+        kwargs: &Bound<'_, PyDict>,
+        command_line: Option<Vec<String>>,
+    ) -> PyResult<Self> {
         let spec = Arc::new(Spec::from_kwargs(Task::parse(task)?, kwargs)?);
         let s = Arc::clone(&spec);
         let env = run(py, move || TaskEnv::new(s, None))?;
@@ -261,7 +266,8 @@ impl Env {
         }
         if let Some(path) = &self.spec.log_path {
             let path = episode_log_path(path, k);
-            let meta = st.metadata(&self.spec, seed).map_err(|m| log_error(py, &path, &LogError::BadMetadataValue(m)))?;
+            let meta =
+                st.metadata(&self.spec, seed).map_err(|m| log_error(py, &path, &LogError::BadMetadataValue(m)))?;
             st.log = Some(EpisodeLog::start(&path, &meta, &self.spec).map_err(|e| log_error(py, &path, &e))?);
         }
         st.ready = true;
@@ -281,19 +287,23 @@ impl Env {
         let action = action_of(py, action)?;
         let mut st = self.lock(py)?;
         if !st.ready {
-            return Err(env_error(py, &blimpsim::env::EnvError::NeedsReset));
+            return Err(env_error(py, &EnvError::NeedsReset));
         }
         let r = {
             let env = &mut st.env;
-            run(py, || env.step(&action))
+            py.detach(|| env.step(&action))
         };
         let r = match r {
             Ok(r) => r,
+            // A bad action changed nothing: the episode goes on.
+            Err(e @ (EnvError::ActionShape { .. } | EnvError::NonFiniteAction { .. })) => {
+                return Err(env_error(py, &e))
+            }
             Err(e) => {
                 // A simulator error ends the episode; the log keeps what was written.
                 st.ready = false;
                 let _ = st.finish_log(py);
-                return Err(e);
+                return Err(env_error(py, &e));
             }
         };
         st.track.add(&r);

@@ -24,18 +24,27 @@ impl Renderer {
     /// `camera` ("follow", "orbit", "top", "side").
     #[new]
     #[pyo3(signature = (model, width = 640, height = 480, camera = "follow", overlay = true))]
-    fn new(py: Python<'_>, model: std::path::PathBuf, width: i64, height: i64, camera: &str, overlay: bool) -> PyResult<Self> {
+    fn new(
+        py: Python<'_>,
+        model: std::path::PathBuf,
+        width: i64,
+        height: i64,
+        camera: &str,
+        overlay: bool,
+    ) -> PyResult<Self> {
         let side = |v: i64, name: &str| -> PyResult<u32> {
             let max = blimpsim::mujoco::MAX_OFFSCREEN_SIDE;
             if v < 1 || v > i64::from(max) {
-                return Err(pyo3::exceptions::PyValueError::new_err(format!("{name} must be in [1, {max}] pixels, got {v}")));
+                return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                    "{name} must be in [1, {max}] pixels, got {v}"
+                )));
             }
             Ok(v as u32)
         };
         let (w, h) = (side(width, "width")?, side(height, "height")?);
-        let camera: CameraKind = camera
-            .parse()
-            .map_err(|e: blimpsim::render::RenderError| pyo3::exceptions::PyValueError::new_err(format!("camera: {e}")))?;
+        let camera: CameraKind = camera.parse().map_err(|e: blimpsim::render::RenderError| {
+            pyo3::exceptions::PyValueError::new_err(format!("camera: {e}"))
+        })?;
         let m = Model::from_xml_path(&model).map_err(|e| error(py, "ConfigError", chain(&e)))?;
         let inner = RustRenderer::new(&m, w, h, Quality::default()).map_err(|e| error(py, "BlimpError", chain(&e)))?;
         Ok(Renderer { inner, camera, overlay })

@@ -29,9 +29,9 @@ impl Task {
             "coil" => Ok(Task::Coil),
             "waypoints" => Ok(Task::Waypoints),
             "turtle" => Ok(Task::Turtle),
-            other => Err(PyValueError::new_err(format!(
-                "task must be one of 'coil', 'waypoints', 'turtle', got {other:?}"
-            ))),
+            other => {
+                Err(PyValueError::new_err(format!("task must be one of 'coil', 'waypoints', 'turtle', got {other:?}")))
+            }
         }
     }
 

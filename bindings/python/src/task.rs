@@ -194,7 +194,8 @@ impl TaskEnv {
                     // The test: fly's rule.
                     Some(of) => (
                         s.goals_reached == of,
-                        (s.goals_reached != of).then(|| format!("{} of {of} goals not reached in time", of - s.goals_reached)),
+                        (s.goals_reached != of)
+                            .then(|| format!("{} of {of} goals not reached in time", of - s.goals_reached)),
                     ),
                     // Training: the episode reached a goal and nothing failed.
                     None => match &t.failure {

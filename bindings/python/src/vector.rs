@@ -88,19 +88,31 @@ fn check_shape(py: Python<'_>, shape: &[usize], n: usize, d: usize) -> PyResult<
 }
 
 /// Gymnasium's info layout: every key has a boolean mask `_key`.
-fn put<'py>(py: Python<'py>, d: &Bound<'py, PyDict>, key: &str, value: Bound<'py, PyAny>, mask: &[bool]) -> PyResult<()> {
+fn put<'py>(
+    py: Python<'py>,
+    d: &Bound<'py, PyDict>,
+    key: &str,
+    value: Bound<'py, PyAny>,
+    mask: &[bool],
+) -> PyResult<()> {
     d.set_item(key, value)?;
     d.set_item(format!("_{key}"), PyArray1::from_slice(py, mask))?;
     Ok(())
 }
 
 /// The `final_info` of the envs whose episode ended: their `fly --json` figures.
-fn final_info<'py>(py: Python<'py>, finished: &[Option<Summary>], failures: &[Option<String>]) -> PyResult<Bound<'py, PyDict>> {
+fn final_info<'py>(
+    py: Python<'py>,
+    finished: &[Option<Summary>],
+    failures: &[Option<String>],
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let mask: Vec<bool> = finished.iter().map(Option::is_some).collect();
-    let col = |f: &dyn Fn(&Summary) -> f64| -> Vec<f64> { finished.iter().map(|s| s.as_ref().map_or(0.0, f)).collect() };
+    let col =
+        |f: &dyn Fn(&Summary) -> f64| -> Vec<f64> { finished.iter().map(|s| s.as_ref().map_or(0.0, f)).collect() };
     let ucol = |f: &dyn Fn(&Summary) -> u64| -> Vec<u64> { finished.iter().map(|s| s.as_ref().map_or(0, f)).collect() };
-    let bcol = |f: &dyn Fn(&Summary) -> bool| -> Vec<bool> { finished.iter().map(|s| s.as_ref().is_some_and(f)).collect() };
+    let bcol =
+        |f: &dyn Fn(&Summary) -> bool| -> Vec<bool> { finished.iter().map(|s| s.as_ref().is_some_and(f)).collect() };
     put(py, &d, "is_success", PyArray1::from_vec(py, bcol(&|s| s.success)).into_any(), &mask)?;
     put(py, &d, "success", PyArray1::from_vec(py, bcol(&|s| s.success)).into_any(), &mask)?;
     put(py, &d, "T_steps", PyArray1::from_vec(py, ucol(&|s| s.t_steps)).into_any(), &mask)?;

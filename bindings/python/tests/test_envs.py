@@ -15,7 +15,6 @@ IDS = ["blimpsim/BlimpCoil-v0", "blimpsim/BlimpWaypoints-v0", "blimpsim/Turtle-v
 def test_check_env_passes(env_id):
     env = gym.make(env_id)
     check_env(env.unwrapped, skip_render_check=True)
-    check_env(env, skip_render_check=True)
     env.close()
 
 

@@ -32,7 +32,7 @@ from conftest import ROOT, run_python
         ({"plant": "zeppelin"}, ValueError, "plant"),
         ({"plant": 7}, TypeError, "plant"),
         ({"q_mode": "sometimes"}, ValueError, "q_mode"),
-        ({"render_mode": "human"}, ValueError, "render_mode"),
+        ({"render_mode": "depth_array"}, ValueError, "render_mode"),
         ({"render_mode": "rgb_array", "width": 0}, ValueError, "width"),
         ({"log_path": 3}, TypeError, "log_path"),
     ],
@@ -102,14 +102,32 @@ def test_a_diverging_flight_ends_the_episode_and_then_raises(tmp_path):
     env = gym.make("blimpsim/BlimpCoil-v0", controller="none", q=0.0, plant=overpowered_model(tmp_path)).unwrapped
     env.reset(seed=0)
     for _ in range(400):
-        obs, r, terminated, truncated, info = env.step(np.array([0, 0, -1, 1], np.float32))
+        # 1e7 N of thrust straight ahead: hundreds of m/s within a second.
+        obs, r, terminated, truncated, info = env.step(np.array([0, 0, 0, 1], np.float32))
         if terminated or truncated:
             break
     assert terminated and "diverged" in info["failure"] and not info["success"]
+    assert "diverged" in info["fail_reason"] and info["T_steps"] == 0
     assert np.isfinite(obs).all(), "a diverged episode's last observation stays finite"
     with pytest.raises(blimpsim.NeedsResetError):
         env.step(np.zeros(4))
     env.reset(seed=1)  # usable again
+
+
+def test_a_simulation_error_raises_with_its_chain_and_needs_a_reset(tmp_path):
+    env = gym.make("blimpsim/BlimpCoil-v0", controller="none", q=0.0, plant=overpowered_model(tmp_path)).unwrapped
+    env.reset(seed=0)
+    with pytest.raises(blimpsim.SimulationError) as e:
+        for _ in range(400):
+            # Tilted full thrust drives the stick into its joint limit, which
+            # the exact added-mass solve refuses (a PhysicsError, not a failure).
+            env.step(np.array([0, 0, 1, 1], np.float32))
+    assert isinstance(e.value, RuntimeError)
+    assert "the blimp simulation failed: the model is not a usable blimp" in str(e.value)
+    with pytest.raises(blimpsim.NeedsResetError):
+        env.step(np.zeros(4))
+    env.reset(seed=1)
+    env.step(np.zeros(4))
 
 
 def test_an_unusable_plant_raises_config_error_with_the_chain(tmp_path):

@@ -38,7 +38,8 @@ def test_stubs_name_exactly_the_extensions_public_api():
             real = {n for n in dir(cls) if not n.startswith("_")}
             assert set(methods) - {"__init__"} == real, name
             for m, fn in methods.items():
-                if m == "__init__" or isinstance(inspect.getattr_static(cls, m), property):
+                if m == "__init__" or any(getattr(d, "id", None) == "property" for d in fn.decorator_list):
+                    assert m == "__init__" or inspect.isdatadescriptor(inspect.getattr_static(cls, m)), f"{name}.{m}"
                     continue
                 params = list(inspect.signature(getattr(cls, m)).parameters)
                 assert [a.arg for a in fn.args.args] == params, f"{name}.{m}"

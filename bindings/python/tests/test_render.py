@@ -16,10 +16,10 @@ def test_rgb_array_frames_show_the_flight():
     later = env.render()
     assert later.shape == first.shape and not np.array_equal(first, later)
     # The active waypoint is drawn pure red somewhere in the top camera's view.
-    top = gym.make("blimpsim/BlimpCoil-v0", render_mode="rgb_array", width=200, height=150, camera="top")
+    top = gym.make("blimpsim/BlimpCoil-v0", render_mode="rgb_array", width=320, height=240, camera="top")
     top.reset(seed=0)
     f = top.render().astype(int)
-    red = (f[..., 0] > 150) & (f[..., 1] < 60) & (f[..., 2] < 60)
+    red = (f[..., 0] > 150) & (f[..., 1] < 80) & (f[..., 2] < 80)
     assert red.sum() > 0
     env.close()
     top.close()

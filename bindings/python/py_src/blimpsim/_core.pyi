@@ -1,6 +1,6 @@
-"""Type stubs of the Rust extension ``blimpsim._core`` (hand-written; the
-pytest suite checks them against the module with ``mypy.stubtest``-style
-introspection in tests/test_stubs.py)."""
+"""Type stubs of the Rust extension ``blimpsim._core``, written by hand;
+tests/test_package.py checks that they name exactly the module's functions,
+classes, methods and parameters."""
 
 import os
 from typing import Any

@@ -50,6 +50,13 @@ def model_path(plant: str | os.PathLike[str] = "physical") -> str:
     return str(path.resolve())
 
 
+def _resolve_plant(kwargs: dict[str, Any]) -> None:
+    """Adds ``model``, the MJCF of ``kwargs["plant"]`` (default "physical")."""
+    plant = kwargs.get("plant", "physical")
+    kwargs["model"] = model_path(plant)
+    kwargs["plant"] = plant if isinstance(plant, str) else os.fspath(plant)
+
+
 def _seed_of(seed: Any) -> int:
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
         raise TypeError(f"seed must be an int or None, got {type(seed).__name__}")
@@ -62,6 +69,11 @@ def _seed_of(seed: Any) -> int:
 def _check_options(options: dict[str, Any] | None) -> None:
     if options:
         raise ValueError(f"options: this environment takes no reset options, got {sorted(options)}")
+
+
+def _keywords(names: dict[str, Any], *drop: str) -> dict[str, Any]:
+    """A subclass's keyword arguments (its ``locals()``) for the shared ``__init__``."""
+    return {k: v for k, v in names.items() if k not in ("self", "__class__", *drop)}
 
 
 def _box(bounds: tuple[np.ndarray, np.ndarray]) -> spaces.Box:
@@ -88,6 +100,8 @@ class _BlimpsimEnv(gym.Env[np.ndarray, np.ndarray]):
                 raise ValueError(f"camera must be one of 'follow', 'orbit', 'top', 'side', got {camera!r}")
         if kwargs.get("log_path") is not None:
             kwargs["log_path"] = os.fspath(kwargs["log_path"])
+        if self._task != "turtle":
+            _resolve_plant(kwargs)
         self._kwargs = kwargs
         self._core = _core.Env(self._task, kwargs)
         self.observation_space = _box(self._core.observation_bounds())
@@ -179,23 +193,7 @@ class BlimpCoilEnv(_BlimpsimEnv):
         height: int = 480,
         camera: str = "follow",
     ) -> None:
-        super().__init__(
-            render_mode,
-            width,
-            height,
-            camera,
-            controller=controller,
-            q=q,
-            q_mode=q_mode,
-            wind=wind,
-            wind_dir=wind_dir,
-            turbulence=turbulence,
-            buoyancy=buoyancy,
-            protocol=protocol,
-            plant=plant if isinstance(plant, str) else os.fspath(plant),
-            model=model_path(plant),
-            log_path=log_path,
-        )
+        super().__init__(**_keywords(locals()))
 
 
 class BlimpWaypointsEnv(_BlimpsimEnv):
@@ -239,27 +237,7 @@ class BlimpWaypointsEnv(_BlimpsimEnv):
         height: int = 480,
         camera: str = "follow",
     ) -> None:
-        super().__init__(
-            render_mode,
-            width,
-            height,
-            camera,
-            controller=controller,
-            q=q,
-            q_mode=q_mode,
-            wind=wind,
-            wind_dir=wind_dir,
-            turbulence=turbulence,
-            buoyancy=buoyancy,
-            protocol=protocol,
-            plant=plant if isinstance(plant, str) else os.fspath(plant),
-            model=model_path(plant),
-            terminate_on_hit=terminate_on_hit,
-            failure_penalty=failure_penalty,
-            envelope_m=envelope_m,
-            episode_steps=episode_steps,
-            log_path=log_path,
-        )
+        super().__init__(**_keywords(locals()))
 
 
 class TurtleEnv(_BlimpsimEnv):
@@ -288,19 +266,7 @@ class TurtleEnv(_BlimpsimEnv):
         log_path: str | os.PathLike[str] | None = None,
         render_mode: str | None = None,
     ) -> None:
-        super().__init__(
-            render_mode,
-            0,
-            0,
-            "follow",
-            controller=controller,
-            q=q,
-            q_mode=q_mode,
-            episode=episode,
-            terminate_on_hit=terminate_on_hit,
-            episode_steps=episode_steps,
-            log_path=log_path,
-        )
+        super().__init__(render_mode, 0, 0, "follow", **_keywords(locals(), "render_mode"))
 
 
 _TASKS = {
@@ -343,11 +309,9 @@ class BlimpVectorEnv(VectorEnv):
         if kwargs.get("render_mode") is not None:
             raise ValueError("render_mode: the vector env does not render; render a single env (gymnasium.make)")
         kwargs.pop("render_mode", None)
-        task, single = _TASKS[id]
+        task, _ = _TASKS[id]
         if task != "turtle":
-            plant = kwargs.get("plant", "physical")
-            kwargs["model"] = model_path(plant)
-            kwargs["plant"] = plant if isinstance(plant, str) else os.fspath(plant)
+            _resolve_plant(kwargs)
         if kwargs.get("log_path") is not None:
             raise ValueError("log_path is for single environments (gymnasium.make); the vector env writes no logs")
         self._core = _core.VecEnv(task, kwargs, int(num_envs), int(threads))
