@@ -72,7 +72,7 @@ impl VecEnv {
             })?;
             let shape: Vec<usize> = arr.getattr("shape")?.extract()?;
             check_shape(py, &shape, n, d)?;
-            let a = arr.cast_into::<PyArray2<f64>>().map_err(|e| PyErr::from(e))?;
+            let a = arr.cast_into::<PyArray2<f64>>().map_err(PyErr::from)?;
             let v: Vec<f64> = a.readonly().as_array().iter().copied().collect();
             v
         };

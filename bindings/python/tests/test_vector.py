@@ -111,3 +111,16 @@ def test_vector_errors_name_the_problem():
         blimpsim.make_vec("blimpsim/BlimpCoil-v0", num_envs=0)
     with pytest.raises(ValueError, match="log_path"):
         blimpsim.make_vec("blimpsim/BlimpCoil-v0", num_envs=2, log_path="x.mcap")
+
+
+def test_gymnasiums_episode_statistics_wrapper_agrees_with_the_episode_figures():
+    venv = gym.wrappers.vector.RecordEpisodeStatistics(
+        blimpsim.make_vec("blimpsim/BlimpWaypoints-v0", num_envs=2, episode_steps=10)
+    )
+    venv.reset(seed=0)
+    for _ in range(10):
+        _, _, _, trunc, info = venv.step(venv.action_space.sample())
+    assert trunc.all() and info["_episode"].all()
+    assert np.array_equal(info["episode"]["l"], [10, 10])
+    assert np.allclose(info["episode"]["r"], info["final_info"]["episode_return"])
+    assert np.array_equal(info["final_info"]["episode_steps"], [10, 10])
