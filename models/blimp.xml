@@ -74,6 +74,11 @@
          increasing angle over [0, 90] deg; they are mirrored for negative
          angles and for reversed flow (angle > 90 deg). -->
 
+    <!-- This plant and the form of each plugin term (src/physics/terms.rs;
+         models/blimp-gazebo.xml selects the authors' Gazebo forms). -->
+    <text name="plant" data="physical"/>
+    <text name="plant_terms" data="buoyancy=lift aero=physical added_mass=spheroid motors=inflow_lapse servos=dynamic wind=dryden"/>
+
     <!-- Air density, kg/m^3 (facts 1). -->
     <numeric name="air_density" data="1.2041"/>
     <!-- Buoyancy: net lift of the gas at level b = 1, N, acting at the

@@ -4,6 +4,7 @@
 use anyhow::Result;
 use blimpsim::eval::controllers::{ControllerKind, EnvKind};
 use blimpsim::eval::fly::{Protocol, TrajectoryKind};
+use blimpsim::physics::plant::PlantSpec;
 use clap::Subcommand;
 use std::path::PathBuf;
 
@@ -11,9 +12,10 @@ use std::path::PathBuf;
 pub enum Command {
     /// Print the MuJoCo version and a summary of a model.
     Info {
-        /// MJCF model file [default: the bundled models/blimp.xml].
-        #[arg(long)]
-        model: Option<PathBuf>,
+        /// Plant: physical (models/blimp.xml, the default), gazebo (models/blimp-gazebo.xml,
+        /// the authors' Gazebo vehicle) or an MJCF model file; `--model` is an alias.
+        #[arg(long = "plant", alias = "model", value_name = "PLANT")]
+        model: Option<PlantSpec>,
         /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,
@@ -34,9 +36,10 @@ pub enum Command {
     },
     /// Run the blimp physics validation scenarios (exit 1 if any fails).
     PhysicsCheck {
-        /// MJCF model file [default: the bundled models/blimp.xml].
-        #[arg(long)]
-        model: Option<PathBuf>,
+        /// Plant: physical (models/blimp.xml, the default), gazebo (models/blimp-gazebo.xml,
+        /// the authors' Gazebo vehicle) or an MJCF model file; `--model` is an alias.
+        #[arg(long = "plant", alias = "model", value_name = "PLANT")]
+        model: Option<PlantSpec>,
         /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,
@@ -46,9 +49,10 @@ pub enum Command {
     },
     /// Measure speed: physics, environments, synthesis (best of rounds).
     Bench {
-        /// MJCF model file [default: the bundled models/blimp.xml].
-        #[arg(long)]
-        model: Option<PathBuf>,
+        /// Plant: physical (models/blimp.xml, the default), gazebo (models/blimp-gazebo.xml,
+        /// the authors' Gazebo vehicle) or an MJCF model file; `--model` is an alias.
+        #[arg(long = "plant", alias = "model", value_name = "PLANT")]
+        model: Option<PlantSpec>,
         /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,
@@ -70,9 +74,10 @@ pub enum Command {
     /// course rate at saturated rudder, T) side by side (exit 1 if a
     /// criterion is missed).
     Identify {
-        /// MJCF model file [default: the bundled models/blimp.xml].
-        #[arg(long)]
-        model: Option<PathBuf>,
+        /// Plant: physical (models/blimp.xml, the default), gazebo (models/blimp-gazebo.xml,
+        /// the authors' Gazebo vehicle) or an MJCF model file; `--model` is an alias.
+        #[arg(long = "plant", alias = "model", value_name = "PLANT")]
+        model: Option<PlantSpec>,
         /// Folder with Hinf1_W0_B1.csv and PID1_W0_B1.csv [default: data/gazebo-logs].
         #[arg(long)]
         logs: Option<PathBuf>,
@@ -122,9 +127,10 @@ pub struct TrainArgs {
     /// Continue the run in --out from its checkpoint.
     #[arg(long)]
     pub resume: bool,
-    /// MJCF model file [default: the bundled models/blimp.xml].
-    #[arg(long)]
-    pub model: Option<PathBuf>,
+    /// Plant: physical (models/blimp.xml, the default), gazebo (models/blimp-gazebo.xml,
+    /// the authors' Gazebo vehicle) or an MJCF model file; `--model` is an alias.
+    #[arg(long = "plant", alias = "model", value_name = "PLANT")]
+    pub model: Option<PlantSpec>,
 }
 
 #[derive(clap::Args)]
@@ -168,9 +174,10 @@ pub struct RenderView {
     /// Leave out the text overlay.
     #[arg(long)]
     pub no_overlay: bool,
-    /// MJCF model to draw [default: the bundled models/blimp.xml].
-    #[arg(long)]
-    pub model: Option<PathBuf>,
+    /// Plant: physical (models/blimp.xml, the default), gazebo (models/blimp-gazebo.xml,
+    /// the authors' Gazebo vehicle) or an MJCF model file; `--model` is an alias.
+    #[arg(long = "plant", alias = "model", value_name = "PLANT")]
+    pub model: Option<PlantSpec>,
 }
 
 impl RenderView {
@@ -188,7 +195,7 @@ impl RenderView {
             to_s: self.to_s,
             overlay: !self.no_overlay,
             quality,
-            model: self.model.clone(),
+            model: self.model.as_ref().map(PlantSpec::model_path),
         };
         opts.validate()?;
         Ok(opts)
@@ -231,6 +238,10 @@ pub struct SweepArgs {
     /// Check the sweep file and print what would run; write nothing.
     #[arg(long)]
     pub dry_run: bool,
+    /// Fly the sweep on this plant instead of the file's (physical,
+    /// gazebo or an MJCF file).
+    #[arg(long, value_name = "PLANT")]
+    pub plant: Option<PlantSpec>,
 }
 
 #[derive(Subcommand)]
@@ -294,9 +305,10 @@ pub struct FlyArgs {
     /// Write the run to this MCAP file.
     #[arg(long)]
     pub log: Option<PathBuf>,
-    /// MJCF model file [default: the bundled models/blimp.xml].
-    #[arg(long)]
-    pub model: Option<PathBuf>,
+    /// Plant: physical (models/blimp.xml, the default), gazebo (models/blimp-gazebo.xml,
+    /// the authors' Gazebo vehicle) or an MJCF model file; `--model` is an alias.
+    #[arg(long = "plant", alias = "model", value_name = "PLANT")]
+    pub model: Option<PlantSpec>,
     /// Length of a random-waypoint flight in control steps [default: 2400] (needs --trajectory random).
     #[arg(long)]
     pub steps: Option<u64>,

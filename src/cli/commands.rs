@@ -8,8 +8,9 @@ use blimpsim::eval::fly::FlyOptions;
 use blimpsim::mujoco::Model;
 use std::path::PathBuf;
 
-pub fn model_path(model: Option<PathBuf>) -> PathBuf {
-    model.unwrap_or_else(blimpsim::physics::default_model_path)
+/// The model file of `--plant` (default: the physical plant).
+pub fn model_path(plant: Option<blimpsim::physics::plant::PlantSpec>) -> PathBuf {
+    plant.unwrap_or_default().model_path()
 }
 
 pub fn identify(model: &std::path::Path, logs: Option<PathBuf>, seed: u64, json: bool, descent: bool) -> Result<()> {
@@ -199,7 +200,7 @@ pub fn sweep(args: SweepArgs) -> Result<()> {
             let (Some(config), Some(out)) = (args.config, args.out) else {
                 anyhow::bail!("sweep needs CONFIG.toml and --out DIR");
             };
-            let mut plan = sweep::config::Sweep::load(&config, args.trials)?;
+            let mut plan = sweep::config::Sweep::load_on(&config, args.trials, args.plant.as_ref())?;
             if let Some(ControllerNames(names)) = &args.controllers {
                 sweep::restrict(&mut plan, names)?;
             }

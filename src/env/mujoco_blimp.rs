@@ -15,8 +15,8 @@ impl BlimpDynamics for Blimp {
         Blimp::reset(self, position_m, yaw_rad, seed).map_err(to_dynamics_error)
     }
 
-    fn set_buoyancy_level(&mut self, b: f64) -> Result<(), DynamicsError> {
-        Blimp::set_buoyancy_level(self, b).map_err(to_dynamics_error)
+    fn set_buoyancy(&mut self, b: f64, rule: crate::physics::BuoyancyRule) -> Result<(), DynamicsError> {
+        Blimp::set_buoyancy(self, b, rule).map_err(to_dynamics_error)
     }
 
     fn set_wind(&mut self, wind: WindSpec) -> Result<(), DynamicsError> {

@@ -38,6 +38,7 @@ pub fn metadata(opts: &FlyOptions, command_line: Vec<String>) -> Result<RunMetad
         m.wind_mean_mps = Some(opts.wind_mps);
         m.buoyancy_level = Some(opts.buoyancy);
         m.model = Some(FileDigest::of_file(&opts.model)?);
+        m.plant = Some(opts.plant_name()?);
     }
     m.config =
         serde_json::to_value(opts).map_err(|source| LoggedFlyError::Config { config: format!("{opts:?}"), source })?;

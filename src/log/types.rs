@@ -74,6 +74,10 @@ pub struct RunMetadata {
     pub trajectory: String,
     /// MJCF model (None for the turtle, which has none).
     pub model: Option<FileDigest>,
+    /// The plant the model declares (`physical`, `gazebo`, ...; None for
+    /// the turtle and for logs written before plants had names).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plant: Option<String>,
     /// Trained policy, if the controller uses one.
     pub policy: Option<FileDigest>,
     pub blimpsim_version: String,
@@ -94,6 +98,7 @@ impl RunMetadata {
             buoyancy_level: None,
             trajectory: String::new(),
             model: None,
+            plant: None,
             policy: None,
             blimpsim_version: env!("CARGO_PKG_VERSION").to_string(),
             config: serde_json::Value::Null,

@@ -16,6 +16,7 @@ pub enum ObjType {
     Actuator,
     Sensor,
     Numeric,
+    Text,
 }
 
 impl ObjType {
@@ -28,6 +29,7 @@ impl ObjType {
             ObjType::Actuator => sys::mjtObj::mjOBJ_ACTUATOR,
             ObjType::Sensor => sys::mjtObj::mjOBJ_SENSOR,
             ObjType::Numeric => sys::mjtObj::mjOBJ_NUMERIC,
+            ObjType::Text => sys::mjtObj::mjOBJ_TEXT,
         }
     }
     fn label(self) -> &'static str {
@@ -39,6 +41,7 @@ impl ObjType {
             ObjType::Actuator => "actuator",
             ObjType::Sensor => "sensor",
             ObjType::Numeric => "numeric",
+            ObjType::Text => "text",
         }
     }
 }
@@ -228,6 +231,7 @@ impl Model {
             ObjType::Actuator => m.nu,
             ObjType::Sensor => m.nsensor,
             ObjType::Numeric => m.nnumeric,
+            ObjType::Text => m.ntext,
         }) as usize
     }
 
@@ -302,6 +306,20 @@ impl Model {
         let size = self.slice(m.numeric_size, n, 1)[id] as usize;
         let total = m.nnumericdata as usize;
         Ok(&self.slice(m.numeric_data, total, 1)[adr..adr + size])
+    }
+
+    /// A `<custom><text>` field by name (its data, without the terminating
+    /// NUL): how a model file selects the plugin's terms.
+    pub fn text(&self, name: &str) -> MjResult<String> {
+        let id = self.id(ObjType::Text, name)?;
+        let m = self.raw();
+        let n = m.ntext as usize;
+        let adr = self.slice(m.text_adr, n, 1)[id] as usize;
+        let size = self.slice(m.text_size, n, 1)[id] as usize;
+        let total = m.ntextdata as usize;
+        let bytes = &self.slice(m.text_data, total, 1)[adr..adr + size];
+        let end = bytes.iter().position(|&c| c == 0).unwrap_or(bytes.len());
+        Ok(bytes[..end].iter().map(|&c| c as u8 as char).collect())
     }
 
     /// Joint damping per dof (`dof_damping`).

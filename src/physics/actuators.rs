@@ -47,6 +47,18 @@ pub struct ActuatorParams {
     /// Reverse over forward thrust at the same speed and inflow.
     pub prop_reverse_ratio: f64,
     pub motor_tau_s: f64,
+    /// How a command sets the normalised motor speed.
+    pub speed_law: SpeedLaw,
+}
+
+/// Motor speed target of a thrust or rudder command.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SpeedLaw {
+    /// w = sign(c) sqrt(|c|): the static thrust is linear in the command.
+    SqrtCommand,
+    /// w = c (the authors' gcs_blimp.py: 50 delta rad/s, 15 zeta rad/s):
+    /// the static thrust grows as c |c|.
+    LinearCommand,
 }
 
 /// Channel indices, as in `env::blimp_channels`.
@@ -79,19 +91,24 @@ pub fn clamp_command(command: [f64; 4]) -> Result<[f64; 4], PhysicsError> {
     Ok(command.map(|c| c.clamp(-1.0, 1.0)))
 }
 
-fn speed_for(command: f64) -> f64 {
-    command.signum() * command.abs().sqrt()
+impl SpeedLaw {
+    fn speed_for(self, command: f64) -> f64 {
+        match self {
+            SpeedLaw::SqrtCommand => command.signum() * command.abs().sqrt(),
+            SpeedLaw::LinearCommand => command,
+        }
+    }
 }
 
 impl ActuatorParams {
     pub fn targets(&self, command: [f64; 4]) -> Targets {
         let rudder = -command[RUDDER] * self.flap_max_rad;
         let elevator = command[ELEVATOR] * self.flap_max_rad;
-        let main = speed_for(command[THRUST]);
+        let main = self.speed_law.speed_for(command[THRUST]);
         Targets {
             flap_rad: [rudder, rudder, elevator, elevator],
             stick_rad: self.stick_angle_rad(command[SERVO]),
-            motor_speed: [main, main, speed_for(command[RUDDER])],
+            motor_speed: [main, main, self.speed_law.speed_for(command[RUDDER])],
         }
     }
 
@@ -171,7 +188,31 @@ mod tests {
             prop_zero_thrust_inflow_mps: 6.0,
             prop_reverse_ratio: 0.6,
             motor_tau_s: 1.0,
+            speed_law: SpeedLaw::SqrtCommand,
         }
+    }
+
+    /// The authors' motors: thrust 9.28 delta |delta| N per main motor,
+    /// reversible at full strength, no inflow lapse; tail 0.835 zeta |zeta|.
+    #[test]
+    fn gazebo_motor_law_is_quadratic_in_the_command() {
+        let p = ActuatorParams {
+            main_thrust_max_n: 9.27946768,
+            tail_thrust_max_n: 0.83515209,
+            prop_zero_thrust_inflow_mps: f64::INFINITY,
+            prop_reverse_ratio: 1.0,
+            speed_law: SpeedLaw::LinearCommand,
+            ..params()
+        };
+        for d in [-1.0, -0.4, 0.0, 0.4, 1.0] {
+            let s = ActuatorState::settled(&p, [0.7, 0.0, 0.0, d]);
+            let t = p.static_thrust_n(s.motor_speed);
+            // gv 3.2: +-0.4 gives +-2.97 N for both motors together.
+            assert!((t[0] - 9.27946768 * d * f64::abs(d)).abs() < 1e-12, "{d}: {t:?}");
+            assert!((p.main_thrust_n(s.motor_speed[0], 3.0) - t[0]).abs() < 1e-12);
+            assert!((t[2] - 0.83515209 * 0.49).abs() < 1e-12);
+        }
+        assert!((2.0 * p.main_thrust_n(0.4, 0.0) - 2.969).abs() < 1e-3);
     }
 
     #[test]

@@ -8,6 +8,8 @@
 use super::added_mass::AddedMassSolver;
 use super::frames::BodyToWorld;
 use super::lamb::{spheroid_volume_m3, AddedMass};
+use super::params::PhysicalAero;
+use super::terms::{AeroForm, PlantTerms};
 use super::{Blimp, BlimpConfig, BlimpState, PhysicsError, WindConfig};
 use crate::mujoco::{Data, Model, ObjType};
 use serde::Serialize;
@@ -29,11 +31,11 @@ pub struct Scenario {
 }
 
 impl Scenario {
-    fn new(name: &str, measured: f64, expected: f64, unit: &str, tolerance: f64) -> Scenario {
+    pub(crate) fn new(name: &str, measured: f64, expected: f64, unit: &str, tolerance: f64) -> Scenario {
         let pass = measured.is_finite() && (measured - expected).abs() <= tolerance;
         Scenario { name: name.into(), measured, expected, unit: unit.into(), tolerance, pass, extra: BTreeMap::new() }
     }
-    fn with(mut self, key: &str, value: f64) -> Scenario {
+    pub(crate) fn with(mut self, key: &str, value: f64) -> Scenario {
         self.extra.insert(key.into(), value);
         self
     }
@@ -42,6 +44,8 @@ impl Scenario {
 /// The vehicle figures in the report header.
 #[derive(Clone, Debug, Serialize)]
 pub struct ModelFigures {
+    /// The plant the model declares.
+    pub plant: String,
     pub mass_kg: f64,
     pub hull_length_m: f64,
     pub hull_diameter_m: f64,
@@ -68,7 +72,8 @@ impl std::fmt::Display for CheckReport {
         let m = &self.model;
         writeln!(
             f,
-            "blimp: {:.3} kg, hull {:.2} m x {:.2} m, {:.3} m^3, air {:.4} kg/m^3, CG {:.3} m below CB, dt {} s",
+            "plant {}: {:.3} kg, hull {:.2} m x {:.2} m, {:.3} m^3, air {:.4} kg/m^3, CG {:.3} m below CB, dt {} s",
+            m.plant,
             m.mass_kg,
             m.hull_length_m,
             m.hull_diameter_m,
@@ -117,9 +122,19 @@ pub const SCENARIOS: [&str; 12] = [
 ];
 
 /// Runs every scenario on `model`, calling `progress` with each name first.
+/// The scenario groups that check the terms `model` selects: the
+/// physical ones, or the Gazebo plugins' (`check_gazebo`).
+pub fn scenarios_for(model: &Model) -> Result<&'static [&'static str], PhysicsError> {
+    Ok(match PlantTerms::from_model(model)?.aero {
+        AeroForm::Physical => &SCENARIOS,
+        AeroForm::GazeboLiftdrag => &super::check_gazebo::GAZEBO_SCENARIOS,
+    })
+}
+
+/// Runs every scenario on `model`, calling `progress` with each name first.
 pub fn run_all(model: &Arc<Model>, mut progress: impl FnMut(&str)) -> Result<CheckReport, PhysicsError> {
     let mut scenarios = Vec::new();
-    for name in SCENARIOS {
+    for name in scenarios_for(model)? {
         progress(name);
         scenarios.extend(run_one(model, name)?);
     }
@@ -128,6 +143,9 @@ pub fn run_all(model: &Arc<Model>, mut progress: impl FnMut(&str)) -> Result<Che
 
 /// One scenario group by name.
 pub fn run_one(model: &Arc<Model>, name: &str) -> Result<Vec<Scenario>, PhysicsError> {
+    if PlantTerms::from_model(model)?.aero == AeroForm::GazeboLiftdrag {
+        return super::check_gazebo::run_one(model, name);
+    }
     Ok(match name {
         "hover_drift" => vec![hover_drift(model)?],
         "sink_terminal_velocity" => vec![terminal_velocity(model, 0.93)?],
@@ -154,6 +172,7 @@ pub fn model_figures(model: &Arc<Model>) -> Result<ModelFigures, PhysicsError> {
     let cg = blimp.centre_of_gravity_m();
     let cb = blimp.state().position_m;
     Ok(ModelFigures {
+        plant: blimp.params().plant.clone(),
         mass_kg: model.total_mass_kg(),
         hull_length_m: 2.0 * a,
         hull_diameter_m: 2.0 * b,
@@ -167,7 +186,7 @@ pub fn model_figures(model: &Arc<Model>) -> Result<ModelFigures, PhysicsError> {
 const START: [f64; 3] = [0.0, 0.0, 100.0];
 
 pub(crate) fn blimp_with(model: &Arc<Model>, buoyancy: f64, wind: WindConfig) -> Result<Blimp, PhysicsError> {
-    let mut b = Blimp::new(Arc::clone(model), &BlimpConfig { buoyancy_level: buoyancy, wind, physics_dt_s: None })?;
+    let mut b = Blimp::new(Arc::clone(model), &BlimpConfig { buoyancy_level: buoyancy, wind, ..Default::default() })?;
     b.reset(START, 0.0, 0)?;
     Ok(b)
 }
@@ -200,24 +219,35 @@ pub fn hover_drift(model: &Arc<Model>) -> Result<Scenario, PhysicsError> {
 /// the surfaces facing that flow at 90 deg (the horizontal fins and
 /// elevator flaps for vertical flow, the vertical ones for sideways flow)
 /// and every appendage.
-pub fn broadside_drag_area_m2(blimp: &Blimp) -> f64 {
+pub fn broadside_drag_area_m2(blimp: &Blimp) -> Result<f64, PhysicsError> {
     let p = blimp.params();
+    let a = physical_aero(blimp)?;
     let plan: f64 = p.hull_stations().map(|s| 2.0 * s.radius_m * s.dx_m).sum();
     let right = std::f64::consts::FRAC_PI_2;
     let items: f64 = blimp.drag_items().iter().map(|i| i.cda_m2).sum();
-    p.hull_crossflow_cd * plan
-        + 2.0 * p.fin.area_m2 * p.fin.cd.eval(right)
-        + 2.0 * p.flap.area_m2 * p.flap.cd.eval(right)
-        + items
+    Ok(a.hull_crossflow_cd * plan
+        + 2.0 * a.fin.area_m2 * a.fin.cd.eval(right)
+        + 2.0 * a.flap.area_m2 * a.flap.cd.eval(right)
+        + items)
+}
+
+/// The physical aerodynamics these analytic values are written for.
+fn physical_aero(blimp: &Blimp) -> Result<&PhysicalAero, PhysicsError> {
+    blimp.params().physical_aero().ok_or_else(|| {
+        PhysicsError::InvalidModel(format!(
+            "this scenario checks the physical aerodynamics; plant '{}' selects aero=gazebo_liftdrag",
+            blimp.params().plant
+        ))
+    })
 }
 
 /// Terminal vertical speed for a blimp moving straight up or down, level:
 /// |b L - W| = 1/2 rho w^2 CdA_broadside.
-pub fn analytic_terminal_velocity(blimp: &Blimp) -> (f64, f64) {
-    let drag_area = broadside_drag_area_m2(blimp);
+pub fn analytic_terminal_velocity(blimp: &Blimp) -> Result<(f64, f64), PhysicsError> {
+    let drag_area = broadside_drag_area_m2(blimp)?;
     let net_n = blimp.lift_n() - blimp.weight_n();
     let w = (2.0 * net_n.abs() / (blimp.params().density_kg_m3 * drag_area)).sqrt();
-    (w.copysign(net_n), drag_area)
+    Ok((w.copysign(net_n), drag_area))
 }
 
 /// Steady vertical speed at b = 0.93 (sink) or 1.07 (climb), no commands,
@@ -230,7 +260,7 @@ pub fn terminal_velocity(model: &Arc<Model>, buoyancy_level: f64) -> Result<Scen
 }
 
 fn settled_vertical_speed(mut b: Blimp, name: &str) -> Result<Scenario, PhysicsError> {
-    let (expected, drag_area) = analytic_terminal_velocity(&b);
+    let (expected, drag_area) = analytic_terminal_velocity(&b)?;
     let lift = b.lift_n();
     let weight = b.weight_n();
     let states = fly(&mut b, [0.0; 4], 60.0)?;
@@ -281,7 +311,7 @@ pub fn sway_crossflow_drag(model: &Arc<Model>) -> Result<Scenario, PhysicsError>
     let mut b = blimp_with(model, 1.0, WindConfig::default())?;
     let v = 1.0;
     let force = b.plugin_force_at_velocity([0.0, v, 0.0], [0.0; 3])?;
-    let area = broadside_drag_area_m2(&b);
+    let area = broadside_drag_area_m2(&b)?;
     let expected = 0.5 * b.params().density_kg_m3 * v * v * area;
     Ok(Scenario::new("sway_crossflow_drag", -force[1], expected, "N", 1e-9 * expected)
         .with("speed_mps", v)
@@ -447,10 +477,11 @@ pub fn energy_change(model: &Arc<Model>, dt: f64) -> Result<(f64, f64), PhysicsE
 
 /// Axial drag area at zero incidence, m^2: the hull's CD0 on its frontal
 /// area, the four fixed fins' zero-angle drag and every appendage.
-pub fn axial_drag_area_m2(blimp: &Blimp) -> f64 {
+pub fn axial_drag_area_m2(blimp: &Blimp) -> Result<f64, PhysicsError> {
     let p = blimp.params();
+    let a = physical_aero(blimp)?;
     let items: f64 = blimp.drag_items().iter().map(|i| i.cda_m2).sum();
-    p.hull_cd0 * p.hull_frontal_area_m2 + 4.0 * p.fin.area_m2 * p.fin.cd.eval(0.0) + items
+    Ok(a.hull_cd0 * p.hull_frontal_area_m2 + 4.0 * a.fin.area_m2 * a.fin.cd.eval(0.0) + items)
 }
 
 /// Thrust falls with inflow: in cruise at full speed, the thrust the
@@ -476,7 +507,7 @@ pub fn wind_drift(model: &Arc<Model>) -> Result<Scenario, PhysicsError> {
     let wind = WindConfig { mean_mps: [wind_mps, 0.0, 0.0], ..WindConfig::default() };
     let mut b = blimp_with(model, 1.0, wind)?;
     let m_eff = model.total_mass_kg() + b.added_mass().diag[0];
-    let k = 0.5 * b.params().density_kg_m3 * axial_drag_area_m2(&b);
+    let k = 0.5 * b.params().density_kg_m3 * axial_drag_area_m2(&b)?;
     let states = fly(&mut b, [0.0; 4], secs)?;
     let v = states.last().unwrap().velocity_world_mps;
     let ground = v[0].hypot(v[1]);
@@ -495,7 +526,7 @@ pub const CONVERGENCE_SCHEDULE: [[f64; 4]; 4] =
 /// Flies the convergence manoeuvre at physics step `dt_s`.
 pub fn convergence_run(model: &Arc<Model>, dt_s: f64) -> Result<Vec<BlimpState>, PhysicsError> {
     let wind = WindConfig { mean_mps: [0.5, 0.3, 0.0], turbulence: true, turbulence_w20_mps: None, seed: 1 };
-    let mut b = Blimp::new(Arc::clone(model), &BlimpConfig { buoyancy_level: 1.0, wind, physics_dt_s: Some(dt_s) })?;
+    let mut b = Blimp::new(Arc::clone(model), &BlimpConfig { wind, physics_dt_s: Some(dt_s), ..Default::default() })?;
     b.reset(START, 0.0, 0)?;
     let mut out = Vec::new();
     for command in CONVERGENCE_SCHEDULE {

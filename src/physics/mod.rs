@@ -24,11 +24,15 @@ pub mod aero;
 pub mod authority;
 pub mod blimp;
 pub mod check;
+pub mod check_gazebo;
 pub mod dryden;
 pub mod frames;
+pub mod gazebo;
 pub mod lamb;
 pub mod params;
+pub mod plant;
 pub mod table;
+pub mod terms;
 
 pub use blimp::{default_model_path, Blimp, BlimpState};
 
@@ -57,12 +61,39 @@ impl Default for WindConfig {
     }
 }
 
+/// What a buoyancy level b means.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BuoyancyRule {
+    /// b is lift over nominal lift (1.0 = neutrally buoyant on the physical
+    /// plant; the gazebo plant: lift over weight). `--protocol strict`.
+    #[default]
+    LiftRatio,
+    /// b is the authors' test setting: the helium mass m_He = 10 - 8.277 b
+    /// their test gave the dynamicvolume plugin, so the net vertical force
+    /// is -7.30 / -1.61 / +4.07 N at 0.93 / 1.00 / 1.07 on their vehicle.
+    /// The gazebo plant applies exactly that; other plants apply the same
+    /// net force as a fraction of their weight. `--protocol paper`.
+    AuthorsTest,
+}
+
+impl BuoyancyRule {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            BuoyancyRule::LiftRatio => "lift_ratio",
+            BuoyancyRule::AuthorsTest => "authors_test",
+        }
+    }
+}
+
 /// How to build a [`Blimp`].
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BlimpConfig {
-    /// Lift as a fraction of nominal (1.0 = neutrally buoyant; the paper
-    /// tests 0.93 and 1.07). In (0, 2].
+    /// The buoyancy level (the paper tests 0.93, 1.00 and 1.07), read by
+    /// `buoyancy_rule`. In (0, 2].
     pub buoyancy_level: f64,
+    #[serde(default)]
+    pub buoyancy_rule: BuoyancyRule,
     pub wind: WindConfig,
     /// Physics step, s; None = the model's `<option timestep>` (0.01 s in
     /// the bundled model).
@@ -71,7 +102,12 @@ pub struct BlimpConfig {
 
 impl Default for BlimpConfig {
     fn default() -> Self {
-        BlimpConfig { buoyancy_level: 1.0, wind: WindConfig::default(), physics_dt_s: None }
+        BlimpConfig {
+            buoyancy_level: 1.0,
+            buoyancy_rule: BuoyancyRule::LiftRatio,
+            wind: WindConfig::default(),
+            physics_dt_s: None,
+        }
     }
 }
 

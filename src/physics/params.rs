@@ -2,23 +2,60 @@
 //! MJCF model. The model's `<custom><numeric>` fields are the one place the
 //! coefficients live; this module names whatever is missing or wrong.
 
-use super::actuators::{ActuatorParams, FLAP_NAMES};
+use super::actuators::{ActuatorParams, SpeedLaw, FLAP_NAMES};
 use super::aero::LiftDrag;
+use super::gazebo::LiftDragCoefficients;
+use super::terms::{plant_name, AeroForm, BuoyancyForm, MotorForm, PlantTerms, WindForm};
 use super::table::Table;
 use super::PhysicsError;
 use crate::mujoco::{Model, ObjType};
 
-/// All physics coefficients, SI units.
+/// All physics coefficients, SI units, with the form of each term the
+/// model selects.
 #[derive(Clone, Debug)]
 pub struct BlimpParams {
+    /// The plant the model declares (`<text name="plant">`, else "custom").
+    pub plant: String,
+    pub terms: PlantTerms,
     /// Air density, kg/m^3.
     pub density_kg_m3: f64,
-    /// Net lift of the gas at buoyancy level 1, N.
-    pub buoyancy_lift_n: f64,
     /// Envelope semi-axes (along the axis, radius), m.
     pub hull_semi_axes_m: [f64; 2],
-    pub hull_cd0: f64,
     pub hull_frontal_area_m2: f64,
+    pub buoyancy: BuoyancyParams,
+    pub aero: AeroParams,
+    pub actuators: ActuatorParams,
+    pub dryden_min_airspeed_mps: f64,
+    pub dryden_altitude_range_m: [f64; 2],
+    /// Fixed sampling interval of the gust filters, s.
+    pub dryden_sample_s: f64,
+    /// The turbulence's W20 when the wind form fixes it (the normwind
+    /// plugin's 1 m/s); None: from the mean wind.
+    pub fixed_turbulence_w20_mps: Option<f64>,
+}
+
+/// Buoyancy coefficients of the selected form.
+#[derive(Clone, Debug, PartialEq)]
+pub enum BuoyancyParams {
+    /// Net lift of the gas at level 1, N, at the centre of buoyancy.
+    Lift { lift_n: f64 },
+    /// The dynamicvolume plugin: helium mass at b = 0 and b = 1, kg, and
+    /// the plugin's reference altitude, m.
+    GazeboDynamicvolume { helium_mass_kg: [f64; 2], reference_altitude_m: f64 },
+}
+
+/// Aerodynamic coefficients of the selected form.
+#[derive(Clone, Debug)]
+pub enum AeroParams {
+    Physical(PhysicalAero),
+    /// finliftdrag families: hull front, hull aft, fixed fin, flap.
+    GazeboLiftdrag([LiftDragCoefficients; 4]),
+}
+
+/// The physical plant's hull, fin and flap aerodynamics.
+#[derive(Clone, Debug)]
+pub struct PhysicalAero {
+    pub hull_cd0: f64,
     /// eta c_dc of the viscous cross-flow and the number of axial stations.
     pub hull_crossflow_cd: f64,
     pub hull_crossflow_stations: usize,
@@ -27,11 +64,21 @@ pub struct BlimpParams {
     pub hull_separation_x_m: f64,
     pub fin: LiftDrag,
     pub flap: LiftDrag,
-    pub actuators: ActuatorParams,
-    pub dryden_min_airspeed_mps: f64,
-    pub dryden_altitude_range_m: [f64; 2],
-    /// Fixed sampling interval of the gust filters, s.
-    pub dryden_sample_s: f64,
+}
+
+/// The finliftdrag families in `AeroParams::GazeboLiftdrag` order, and the
+/// numerics that carry them.
+pub const LIFTDRAG_FAMILIES: [&str; 4] =
+    ["gz_liftdrag_hull_front", "gz_liftdrag_hull_aft", "gz_liftdrag_fin", "gz_liftdrag_flap"];
+
+impl BlimpParams {
+    /// The physical aerodynamics, when the model selects them.
+    pub fn physical_aero(&self) -> Option<&PhysicalAero> {
+        match &self.aero {
+            AeroParams::Physical(a) => Some(a),
+            AeroParams::GazeboLiftdrag(_) => None,
+        }
+    }
 }
 
 /// A bluff appendage: drag area at a site.
@@ -65,7 +112,41 @@ pub struct PartIds {
     /// Joint ids of the 4 flap hinges and the stick hinge (each the only
     /// joint of its body).
     pub servo_joints: [usize; 5],
+    /// finliftdrag instances (gazebo aerodynamics only).
+    pub liftdrag: Vec<LiftDragItem>,
+    /// Where the dynamicvolume plugin reads the altitude (site 'base_link';
+    /// gazebo buoyancy only).
+    pub base_link_site: Option<usize>,
 }
+
+/// One finliftdrag instance: its site (origin = where the plugin takes the
+/// velocity; x = forward, z = upward), its body and family.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LiftDragItem {
+    pub name: &'static str,
+    pub site: usize,
+    pub body: usize,
+    /// Index into `AeroParams::GazeboLiftdrag`.
+    pub family: usize,
+    /// ODE applies a link's force at its centre of mass: a flap's lies
+    /// behind its hinge, so its force acts at the flap body's centre of
+    /// mass; hull points and fixed fins are their own centres.
+    pub force_at_body_com: bool,
+}
+
+/// The ten instances of the authors' vehicle (gv 5.1): site, family.
+pub const LIFTDRAG_SITES: [(&str, usize); 10] = [
+    ("hull_lift_front", 0),
+    ("hull_lift_aft", 1),
+    ("fin_top", 2),
+    ("fin_bottom", 2),
+    ("fin_left", 2),
+    ("fin_right", 2),
+    ("flap_top", 3),
+    ("flap_bottom", 3),
+    ("flap_left", 3),
+    ("flap_right", 3),
+];
 
 fn scalar(model: &Model, name: &str) -> Result<f64, PhysicsError> {
     let v = numeric(model, name, 1)?;
@@ -116,6 +197,7 @@ fn id(model: &Model, kind: ObjType, name: &str) -> Result<usize, PhysicsError> {
 
 impl BlimpParams {
     pub fn from_model(model: &Model) -> Result<BlimpParams, PhysicsError> {
+        let terms = PlantTerms::from_model(model)?;
         let envelope = id(model, ObjType::Geom, "envelope")?;
         let size = model.geom_size(envelope);
         if (size[1] - size[2]).abs() > 1e-9 || size[0] < size[1] {
@@ -147,37 +229,88 @@ impl BlimpParams {
             }
             Ok(v)
         };
-        let stations = positive(model, "hull_crossflow_stations")?;
-        if stations.fract() != 0.0 || stations > 1000.0 {
-            return Err(PhysicsError::InvalidModel(format!(
-                "numeric 'hull_crossflow_stations' must be a whole number in 1..=1000, is {stations}"
-            )));
-        }
-        let reverse = positive(model, "prop_reverse_ratio")?;
-        if reverse > 1.0 {
-            return Err(PhysicsError::InvalidModel(format!(
-                "numeric 'prop_reverse_ratio' must be in (0, 1] (a reversed propeller is not stronger), is {reverse}"
-            )));
-        }
+        let buoyancy = match terms.buoyancy {
+            BuoyancyForm::Lift => BuoyancyParams::Lift { lift_n: non_negative("buoyancy_lift_n")? },
+            BuoyancyForm::GazeboDynamicvolume => {
+                let law = numeric(model, "gz_helium_mass_kg", 2)?;
+                if law.iter().any(|&m| m < 0.0) {
+                    return Err(PhysicsError::InvalidModel(format!(
+                        "numeric 'gz_helium_mass_kg' must be two masses >= 0, is {law:?}"
+                    )));
+                }
+                BuoyancyParams::GazeboDynamicvolume {
+                    helium_mass_kg: [law[0], law[1]],
+                    reference_altitude_m: scalar(model, "gz_reference_altitude_m")?,
+                }
+            }
+        };
+        let aero = match terms.aero {
+            AeroForm::Physical => {
+                let stations = positive(model, "hull_crossflow_stations")?;
+                if stations.fract() != 0.0 || stations > 1000.0 {
+                    return Err(PhysicsError::InvalidModel(format!(
+                        "numeric 'hull_crossflow_stations' must be a whole number in 1..=1000, is {stations}"
+                    )));
+                }
+                AeroParams::Physical(PhysicalAero {
+                    hull_cd0: non_negative("hull_cd0")?,
+                    hull_crossflow_cd: non_negative("hull_crossflow_cd")?,
+                    hull_crossflow_stations: stations as usize,
+                    hull_separation_x_m: scalar(model, "hull_separation_x_m")?,
+                    fin: LiftDrag {
+                        area_m2: positive(model, "fin_area")?,
+                        cl: table(model, "fin_cl")?,
+                        cd: table(model, "fin_cd")?,
+                    },
+                    flap: LiftDrag {
+                        area_m2: positive(model, "flap_area")?,
+                        cl: table(model, "flap_cl")?,
+                        cd: table(model, "flap_cd")?,
+                    },
+                })
+            }
+            AeroForm::GazeboLiftdrag => {
+                let family = |name: &str| -> Result<LiftDragCoefficients, PhysicsError> {
+                    let v = model.numeric(name).map_err(|_| {
+                        PhysicsError::InvalidModel(format!("missing <custom><numeric name=\"{name}\">"))
+                    })?;
+                    LiftDragCoefficients::from_numeric(v)
+                        .map_err(|m| PhysicsError::InvalidModel(format!("numeric '{name}' {m}")))
+                };
+                AeroParams::GazeboLiftdrag([
+                    family(LIFTDRAG_FAMILIES[0])?,
+                    family(LIFTDRAG_FAMILIES[1])?,
+                    family(LIFTDRAG_FAMILIES[2])?,
+                    family(LIFTDRAG_FAMILIES[3])?,
+                ])
+            }
+        };
+        let (prop_zero_thrust_inflow_mps, prop_reverse_ratio) = match terms.motors {
+            MotorForm::InflowLapse => {
+                let reverse = positive(model, "prop_reverse_ratio")?;
+                if reverse > 1.0 {
+                    return Err(PhysicsError::InvalidModel(format!(
+                        "numeric 'prop_reverse_ratio' must be in (0, 1] (a reversed propeller is not stronger), \
+                         is {reverse}"
+                    )));
+                }
+                (positive(model, "prop_zero_thrust_inflow_mps")?, reverse)
+            }
+            // rotors' motor model has no inflow and reverses at full strength.
+            MotorForm::Gazebo => (f64::INFINITY, 1.0),
+        };
+        let fixed_turbulence_w20_mps = match terms.wind {
+            WindForm::Dryden => None,
+            WindForm::GazeboNormwind => Some(positive(model, "gz_turbulence_w20_mps")?),
+        };
         Ok(BlimpParams {
+            plant: plant_name(model),
+            terms,
             density_kg_m3: density,
-            buoyancy_lift_n: non_negative("buoyancy_lift_n")?,
             hull_semi_axes_m: [size[0], size[1]],
-            hull_cd0: non_negative("hull_cd0")?,
             hull_frontal_area_m2: std::f64::consts::PI * size[1] * size[1],
-            hull_crossflow_cd: non_negative("hull_crossflow_cd")?,
-            hull_crossflow_stations: stations as usize,
-            hull_separation_x_m: scalar(model, "hull_separation_x_m")?,
-            fin: LiftDrag {
-                area_m2: positive(model, "fin_area")?,
-                cl: table(model, "fin_cl")?,
-                cd: table(model, "fin_cd")?,
-            },
-            flap: LiftDrag {
-                area_m2: positive(model, "flap_area")?,
-                cl: table(model, "flap_cl")?,
-                cd: table(model, "flap_cd")?,
-            },
+            buoyancy,
+            aero,
             actuators: ActuatorParams {
                 flap_max_rad: positive(model, "flap_max_rad")?,
                 flap_rate_rad_s: positive(model, "flap_rate_rad_s")?,
@@ -185,13 +318,18 @@ impl BlimpParams {
                 stick_rate_rad_s: positive(model, "stick_rate_rad_s")?,
                 main_thrust_max_n: positive(model, "main_thrust_max_n")?,
                 tail_thrust_max_n: positive(model, "tail_thrust_max_n")?,
-                prop_zero_thrust_inflow_mps: positive(model, "prop_zero_thrust_inflow_mps")?,
-                prop_reverse_ratio: reverse,
+                prop_zero_thrust_inflow_mps,
+                prop_reverse_ratio,
                 motor_tau_s: positive(model, "motor_tau_s")?,
+                speed_law: match terms.motors {
+                    MotorForm::InflowLapse => SpeedLaw::SqrtCommand,
+                    MotorForm::Gazebo => SpeedLaw::LinearCommand,
+                },
             },
             dryden_min_airspeed_mps: positive(model, "dryden_min_airspeed_mps")?,
             dryden_altitude_range_m: [range[0], range[1]],
             dryden_sample_s: positive(model, "dryden_sample_s")?,
+            fixed_turbulence_w20_mps,
         })
     }
 }
@@ -209,10 +347,10 @@ pub struct HullStation {
 
 impl BlimpParams {
     /// The cross-flow stations: equal lengths over the whole hull, midpoint
-    /// rule.
+    /// rule (none when the model's aerodynamics have no cross-flow).
     pub fn hull_stations(&self) -> impl Iterator<Item = HullStation> + '_ {
         let [a, b] = self.hull_semi_axes_m;
-        let n = self.hull_crossflow_stations;
+        let n = self.physical_aero().map_or(0, |p| p.hull_crossflow_stations);
         let dx_m = 2.0 * a / n as f64;
         (0..n).map(move |k| {
             let x_m = -a + (k as f64 + 0.5) * dx_m;
@@ -249,7 +387,7 @@ pub fn check_solver_preconditions(model: &Model) -> Result<(), PhysicsError> {
 const SERVO_JOINTS: [&str; 5] = ["rudder_top", "rudder_bottom", "elevator_left", "elevator_right", "stick"];
 
 impl PartIds {
-    pub fn from_model(model: &Model) -> Result<PartIds, PhysicsError> {
+    pub fn from_model(model: &Model, terms: &PlantTerms) -> Result<PartIds, PhysicsError> {
         let body = |n: &str| id(model, ObjType::Body, n);
         let site = |n: &str| id(model, ObjType::Site, n);
         let hull_body = body("hull")?;
@@ -320,6 +458,8 @@ impl PartIds {
             servo_qpos,
             servo_dof,
             servo_joints,
+            liftdrag: Vec::new(),
+            base_link_site: None,
         };
         let on = |s: usize, b: usize, what: &str| {
             if model.site_body(s) != b {
@@ -344,6 +484,22 @@ impl PartIds {
                     model.name(ObjType::Site, item.site).unwrap_or_default()
                 )));
             }
+        }
+        let mut ids = ids;
+        if terms.aero == AeroForm::GazeboLiftdrag {
+            for (name, family) in LIFTDRAG_SITES {
+                let s = site(name)?;
+                let body = model.site_body(s);
+                if body != hull_body && !flap_bodies.contains(&body) {
+                    return Err(PhysicsError::InvalidModel(format!("site '{name}' must be on the hull or a flap")));
+                }
+                ids.liftdrag.push(LiftDragItem { name, site: s, body, family, force_at_body_com: body != hull_body });
+            }
+        }
+        if terms.buoyancy == BuoyancyForm::GazeboDynamicvolume {
+            let s = site("base_link")?;
+            on(s, hull_body, "base_link")?;
+            ids.base_link_site = Some(s);
         }
         if model.site_pos(ids.cb_site).iter().any(|x| x.abs() > 1e-9) {
             return Err(PhysicsError::InvalidModel(

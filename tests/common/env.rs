@@ -109,7 +109,7 @@ impl BlimpDynamics for KinematicBlimp {
         self.last_seed = seed;
         Ok(())
     }
-    fn set_buoyancy_level(&mut self, b: f64) -> Result<(), DynamicsError> {
+    fn set_buoyancy(&mut self, b: f64, _rule: blimpsim::physics::BuoyancyRule) -> Result<(), DynamicsError> {
         self.buoyancy = b;
         Ok(())
     }

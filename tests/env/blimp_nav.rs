@@ -404,7 +404,7 @@ fn physics_errors_stay_typed_under_the_dynamics_error() {
     use blimpsim::env::{BlimpDynamics, DynamicsError};
     use blimpsim::physics::{Blimp, PhysicsError};
     let mut b = Blimp::load_default().unwrap();
-    let e = BlimpDynamics::set_buoyancy_level(&mut b, 5.0).unwrap_err();
+    let e = BlimpDynamics::set_buoyancy(&mut b, 5.0, blimpsim::physics::BuoyancyRule::LiftRatio).unwrap_err();
     assert!(matches!(e, DynamicsError::Simulation(_)), "{e:?}");
     let source = std::error::Error::source(&e).expect("the physics error is the source");
     assert!(

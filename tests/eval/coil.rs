@@ -21,22 +21,23 @@ fn assert_completes_near(r: &FlyReport, t_steps: u64, l_m: f64, e: f64) {
 
 #[test]
 fn hinf_completes_the_coil_nominal_and_heavy() {
-    assert_completes_near(&run(ControllerKind::Hinf, 0.0, 1.0), 2356, 30.65, 0.431);
-    assert_completes_near(&run(ControllerKind::Hinf, 1.0, 1.0), 2612, 30.99, 0.434);
-    assert_completes_near(&run(ControllerKind::Hinf, 0.0, 0.93), 2700, 30.74, 0.500);
-    assert_completes_near(&run(ControllerKind::Hinf, 1.0, 0.93), 2671, 31.59, 0.490);
+    assert_completes_near(&run(ControllerKind::Hinf, 0.0, 1.0), 2348, 30.51, 0.439);
+    assert_completes_near(&run(ControllerKind::Hinf, 1.0, 1.0), 2351, 30.53, 0.432);
+    assert_completes_near(&run(ControllerKind::Hinf, 0.0, 0.93), 2640, 30.98, 0.494);
+    assert_completes_near(&run(ControllerKind::Hinf, 1.0, 0.93), 2641, 31.72, 0.483);
 }
 
-/// 7 % light (7.8 N of excess lift) the blimp cannot come down: the descend
-/// window's reverse thrust, capped at |delta| <= 0.4 by the paper protocol,
-/// and the elevator give less downforce than that (README, results). It
-/// climbs past the first waypoint and never reaches the second.
+/// At the authors' light level (b = 1.07: +4.08 N on the physical plant,
+/// the authors' +4.07 N as a fraction of the weight) H-infinity climbs the
+/// coil but cannot come back down fast enough from its top (142 m) with the
+/// paper protocol's |delta| <= 0.4: 15 of 19 hits (README, results).
 #[test]
 fn hinf_cannot_descend_seven_percent_light() {
     let r = run(ControllerKind::Hinf, 0.0, 1.07);
+    assert!((r.net_vertical_force_n.unwrap() - 4.08).abs() < 0.01, "{r}");
     assert!(!r.success, "{r}");
-    assert!(r.hits.unwrap() <= 2, "{r}");
-    assert!(r.altitude_max_m.unwrap() > 150.0, "{r}");
+    assert!(r.hits.unwrap() <= 16, "{r}");
+    assert!(r.altitude_max_m.unwrap() > 145.0, "{r}");
 }
 
 /// The original PID climbs the coil but has no descend mode: after the top

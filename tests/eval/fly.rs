@@ -26,6 +26,8 @@ fn fly_json_has_the_documented_fields() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     for key in [
         "env",
+        "plant",
+        "net_vertical_force_n",
         "controller",
         "q",
         "wind_mps",

@@ -67,6 +67,7 @@ fn write_config(dir: &Path, text: &str) -> PathBuf {
 
 fn row(controller: &str, trial: usize, success: bool, t: u64, l: f64, e: f64) -> TrialRow {
     TrialRow {
+        plant: "physical".into(),
         controller: controller.into(),
         q: 1.0,
         wind_mps: 0.0,
@@ -127,7 +128,7 @@ q = [0.5]
     assert_eq!((t[2].fails, t[2].b_score, t[2].t_steps), (2, None, None), "no success: no score");
     let csv = table::to_csv(&t);
     assert_eq!(csv.lines().next().unwrap(), table::CSV_HEADER);
-    assert!(csv.lines().nth(3).unwrap().starts_with("all,C,0.5,0,1,2,2,,,,"), "{csv}");
+    assert!(csv.lines().nth(3).unwrap().starts_with("physical,all,C,0.5,0,1,2,2,,,,"), "{csv}");
 
     // Turtle weights ignore L: 100 (1 - T_i / sum T - E_i / sum E).
     let turtle = Sweep::parse(&format!("env = \"turtle\"\n{text}"), Path::new("."), None).unwrap();
@@ -323,7 +324,9 @@ fn malformed_configs_name_the_key() {
         (base.replace("wind_mps = [0, 0.5]", "q = [0.5, 1.5]"), "q[1]"),
         (base.replace("trials = 2", "trials = 0"), "trials"),
         (base.replace("name = \"PID\"", "name = \"H-infinity\""), "controllers[1].name"),
-        (base.replace("kind = \"pid\"", "kind = \"hinf-ppo\""), "controllers[1]"),
+        (base.replace("kind = \"pid\"", "kind = \"hinf-ppo\"\npolicy = \"p\"\ntrain = \"t\""), "controllers[1]"),
+        (format!("plant = \"gazeboo\"\n{base}"), "plant"),
+        (format!("plant = \"gazebo\"\nmodel = \"x.xml\"\n{base}"), "plant"),
         (base.replace("kind = \"pid\"", "kind = \"pid-ppo\"\ntrain = \"nope\""), "controllers[1].train"),
         (format!("{base}\n[[groups]]\nname = \"g\"\ncontrollers = [\"LQR\"]\n"), "groups[0].controllers[0]"),
         (

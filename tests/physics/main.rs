@@ -7,5 +7,6 @@ mod common;
 
 mod blimp;
 mod mujoco;
+mod plants;
 mod scenarios;
 mod signs;

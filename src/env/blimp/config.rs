@@ -70,6 +70,10 @@ pub struct BlimpNavConfig {
     pub action_noise_std: f64,
     pub wind: WindSetting,
     pub buoyancy: BuoyancySetting,
+    /// What the buoyancy level means: a lift ratio (the default, and the
+    /// strict protocol) or the authors' test setting (the paper protocol).
+    #[serde(default)]
+    pub buoyancy_rule: crate::physics::BuoyancyRule,
     pub reward: BlimpRewardWeights,
     /// Below this altitude the episode fails (the ground), m.
     pub min_altitude_m: Option<f64>,
@@ -110,6 +114,7 @@ impl BlimpNavConfig {
             action_noise_std: ACTION_NOISE_STD,
             wind: WindSetting::Calm,
             buoyancy: BuoyancySetting::Fixed { level: 1.0 },
+            buoyancy_rule: crate::physics::BuoyancyRule::LiftRatio,
             reward: BlimpRewardWeights::default(),
             min_altitude_m: Some(0.0),
             applied_thrust_max: None,

@@ -1,6 +1,7 @@
 //! The plant interface of the blimp task: what [`super::BlimpNav`] needs
 //! from a blimp simulation (the MuJoCo blimp, or a stand-in in tests).
 
+use crate::physics::BuoyancyRule;
 use serde::{Deserialize, Serialize};
 
 /// The state a navigation task needs from the vehicle.
@@ -44,10 +45,11 @@ pub enum DynamicsError {
 /// What [`BlimpNav`] needs from a blimp simulation.
 ///
 /// `crate::physics::Blimp` implements it with a thin adapter (its `reset`,
-/// `set_buoyancy_level`, `set_wind`, `step_control`, `state`).
+/// `set_buoyancy`, `set_wind`, `step_control`, `state`).
 pub trait BlimpDynamics: Send {
     fn reset(&mut self, position_m: [f64; 3], yaw_rad: f64, seed: u64) -> Result<(), DynamicsError>;
-    fn set_buoyancy_level(&mut self, b: f64) -> Result<(), DynamicsError>;
+    /// The buoyancy level `b` and what it means (`BuoyancyRule`).
+    fn set_buoyancy(&mut self, b: f64, rule: BuoyancyRule) -> Result<(), DynamicsError>;
     fn set_wind(&mut self, wind: WindSpec) -> Result<(), DynamicsError>;
     /// Holds `commands` (each in [-1, 1]) for `dt_s` of simulated time.
     fn step_control(&mut self, commands: [f64; 4], dt_s: f64) -> Result<(), DynamicsError>;
@@ -58,8 +60,8 @@ impl<D: BlimpDynamics + ?Sized> BlimpDynamics for Box<D> {
     fn reset(&mut self, p: [f64; 3], y: f64, s: u64) -> Result<(), DynamicsError> {
         (**self).reset(p, y, s)
     }
-    fn set_buoyancy_level(&mut self, b: f64) -> Result<(), DynamicsError> {
-        (**self).set_buoyancy_level(b)
+    fn set_buoyancy(&mut self, b: f64, rule: BuoyancyRule) -> Result<(), DynamicsError> {
+        (**self).set_buoyancy(b, rule)
     }
     fn set_wind(&mut self, w: WindSpec) -> Result<(), DynamicsError> {
         (**self).set_wind(w)

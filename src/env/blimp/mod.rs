@@ -22,8 +22,8 @@
 //!     fn reset(&mut self, p: [f64; 3], yaw: f64, seed: u64) -> Result<(), DynamicsError> {
 //!         physics::Blimp::reset(self, p, yaw, seed).map_err(to_dyn)
 //!     }
-//!     fn set_buoyancy_level(&mut self, b: f64) -> Result<(), DynamicsError> {
-//!         physics::Blimp::set_buoyancy_level(self, b); Ok(())
+//!     fn set_buoyancy(&mut self, b: f64, rule: BuoyancyRule) -> Result<(), DynamicsError> {
+//!         physics::Blimp::set_buoyancy(self, b, rule).map_err(to_dyn)
 //!     }
 //!     fn set_wind(&mut self, w: WindSpec) -> Result<(), DynamicsError> {
 //!         physics::Blimp::set_wind(self, WindConfig { mean_mps: w.mean_mps, turbulence: w.turbulence, seed: w.seed });
@@ -329,7 +329,7 @@ impl<D: BlimpDynamics> ResidualTask for BlimpNav<D> {
         let wind_seed: u64 = setup.random();
 
         self.dyn_.reset(self.cfg.start_position_m, self.cfg.start_yaw_rad, physics_seed).map_err(dyn_err)?;
-        self.dyn_.set_buoyancy_level(buoyancy).map_err(dyn_err)?;
+        self.dyn_.set_buoyancy(buoyancy, self.cfg.buoyancy_rule).map_err(dyn_err)?;
         self.dyn_.set_wind(WindSpec { mean_mps: wind_mean, turbulence, seed: wind_seed }).map_err(dyn_err)?;
         self.conditions = Conditions { wind_mean_mps: wind_mean, turbulence, buoyancy };
         self.state = self.dyn_.state();

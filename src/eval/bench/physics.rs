@@ -20,7 +20,7 @@ pub fn physics_figures(
     mut progress: impl FnMut(),
 ) -> Result<(), PhysicsError> {
     let wind = WindConfig { mean_mps: [1.0, 0.0, 0.0], turbulence: true, turbulence_w20_mps: None, seed: 1 };
-    let config = BlimpConfig { buoyancy_level: 1.0, wind, physics_dt_s: None };
+    let config = BlimpConfig { wind, ..Default::default() };
     let mut blimp = Blimp::new(Arc::clone(model), &config)?;
     let model = Arc::clone(blimp.model());
     let dt = model.timestep_s();

@@ -29,11 +29,16 @@ pub struct FlyStep<'a> {
 }
 
 /// The bundled policy of a controller: models/policies/{env}-{controller}
-/// (pure agent: {env}-ppo).
-pub fn default_policy_name(env: EnvKind, controller: ControllerKind) -> String {
-    match controller {
+/// (pure agent: {env}-ppo), and for the blimp the one trained on the plant
+/// flown: models/policies/{plant}-blimp-{controller}.
+pub fn default_policy_name(env: EnvKind, controller: ControllerKind, plant: &str) -> String {
+    let agent = match controller {
         ControllerKind::None => format!("{}-ppo", env.as_str()),
         c => format!("{}-{}", env.as_str(), c.as_str()),
+    };
+    match env {
+        EnvKind::Blimp => format!("{plant}-{agent}"),
+        EnvKind::Turtle => agent,
     }
 }
 
@@ -43,10 +48,17 @@ pub fn policy_agent(opts: &FlyOptions) -> Result<Option<crate::rl::PolicyAgent>,
     if !opts.controller.needs_policy() {
         return Ok(None);
     }
-    let dir = opts
-        .policy
-        .clone()
-        .unwrap_or_else(|| crate::rl::default_policy_dir(&default_policy_name(opts.env, opts.controller)));
+    let dir = match &opts.policy {
+        Some(dir) => dir.clone(),
+        None => {
+            let plant = if opts.env == EnvKind::Blimp { opts.plant_name()? } else { String::new() };
+            let dir = crate::rl::default_policy_dir(&default_policy_name(opts.env, opts.controller, &plant));
+            if !dir.is_dir() {
+                return Err(FlyError::NoBundledPolicy { plant, controller: opts.controller.as_str().into(), dir });
+            }
+            dir
+        }
+    };
     let agent = crate::rl::load_agent(&dir).map_err(|source| FlyError::Policy { path: dir.clone(), source })?;
     let run = &agent.policy().run;
     let base = match opts.controller {
@@ -141,7 +153,24 @@ pub fn blimp_nav_config(opts: &FlyOptions) -> BlimpNavConfig {
         cfg.applied_thrust_max = Some(PAPER_APPLIED_THRUST_MAX);
     }
     cfg.buoyancy = BuoyancySetting::Fixed { level: opts.buoyancy };
+    cfg.buoyancy_rule = opts.buoyancy_rule();
     cfg
+}
+
+/// The applied-thrust cap of the paper protocol on a plant: the test's
+/// |delta| <= 0.4, unless the model declares how the authors' test acted on
+/// it (`<numeric name="paper_thrust_max">`, 1 = no cap): the gazebo plant
+/// declares none, identified against the authors' logged flights
+/// (docs/physics.md, "The gazebo plant").
+pub fn paper_thrust_cap(model: &Model) -> Result<Option<f64>, FlyError> {
+    let Ok(v) = model.numeric("paper_thrust_max") else { return Ok(Some(PAPER_APPLIED_THRUST_MAX)) };
+    match v {
+        [x] if x.is_finite() && *x > 0.0 && *x <= 1.0 => Ok((*x < 1.0).then_some(*x)),
+        other => Err(FlyError::Option(format!(
+            "model {}: numeric 'paper_thrust_max' must be one value in (0, 1], is {other:?}",
+            model.source().display()
+        ))),
+    }
 }
 
 /// Figures of a flown path: mean horizontal ground speed and the altitude
@@ -174,9 +203,20 @@ impl PathFigures {
 
 fn fly_blimp(opts: &FlyOptions, on_step: &mut dyn FnMut(&FlyStep<'_>)) -> Result<FlyReport, FlyError> {
     let model = Arc::new(Model::from_xml_path(&opts.model)?);
-    let blimp = Blimp::new(model, &BlimpConfig::default())?;
+    let plant = crate::physics::terms::plant_name(&model);
+    let mut cfg = blimp_nav_config(opts);
+    if opts.protocol == Protocol::Paper {
+        cfg.applied_thrust_max = paper_thrust_cap(&model)?;
+    }
+    let mut blimp = Blimp::new(
+        model,
+        &BlimpConfig { buoyancy_level: opts.buoyancy, buoyancy_rule: cfg.buoyancy_rule, ..Default::default() },
+    )?;
+    // The net vertical force the condition applies at the start (the
+    // episode's reset puts the blimp there again).
+    blimp.reset(cfg.start_position_m, cfg.start_yaw_rad, 0)?;
+    let net_vertical_force_n = blimp.lift_n() - blimp.weight_n();
     let base = base_controller(opts.env, opts.controller)?;
-    let cfg = blimp_nav_config(opts);
     let mut env = blimp_nav_env(cfg, blimp, base, QDistribution::Const(opts.q()), QMode::PerEpisode)?;
     // Random waypoints: the same window as the coil (env::metrics).
     let mut metrics = WindowedMetrics::for_env(crate::env::EnvKind::Blimp);
@@ -205,6 +245,8 @@ fn fly_blimp(opts: &FlyOptions, on_step: &mut dyn FnMut(&FlyStep<'_>)) -> Result
     let waypoints = env.task().waypoints().to_vec();
     let base = FlyReport {
         env: "blimp".into(),
+        plant: Some(plant),
+        net_vertical_force_n: Some(net_vertical_force_n),
         controller: opts.controller.as_str().into(),
         q: opts.q(),
         wind_mps: opts.wind_mps,
@@ -269,6 +311,8 @@ fn fly_turtle(opts: &FlyOptions, on_step: &mut dyn FnMut(&FlyStep<'_>)) -> Resul
     let success = s.goals_reached == goals_of;
     Ok(FlyReport {
         env: "turtle".into(),
+        plant: None,
+        net_vertical_force_n: None,
         controller: opts.controller.as_str().into(),
         q: opts.q(),
         wind_mps: 0.0,

@@ -163,11 +163,32 @@ pub enum FlyError {
         #[source]
         source: crate::rl::PpoError,
     },
+    #[error(
+        "no bundled {controller} policy for plant '{plant}' ({} is missing): train one with `blimpsim train \
+         --plant {plant}` and pass --policy DIR",
+        dir.display()
+    )]
+    NoBundledPolicy { plant: String, controller: String, dir: PathBuf },
     #[error("policy {path} was trained for --env {env} --base {base}, not for {wanted_env} with controller {wanted}")]
     PolicyMismatch { path: PathBuf, env: String, base: String, wanted_env: String, wanted: String },
 }
 
 impl FlyOptions {
+    /// The plant the model declares (`physical`, `gazebo`, or "custom").
+    pub fn plant_name(&self) -> Result<String, FlyError> {
+        let model = crate::mujoco::Model::from_xml_path(&self.model)?;
+        Ok(crate::physics::terms::plant_name(&model))
+    }
+
+    /// What the buoyancy level means under this protocol: the authors' test
+    /// setting (paper) or the lift ratio (strict).
+    pub fn buoyancy_rule(&self) -> crate::physics::BuoyancyRule {
+        match self.protocol {
+            Protocol::Paper => crate::physics::BuoyancyRule::AuthorsTest,
+            Protocol::Strict => crate::physics::BuoyancyRule::LiftRatio,
+        }
+    }
+
     pub fn q(&self) -> f64 {
         self.q.unwrap_or_else(|| self.controller.default_q())
     }

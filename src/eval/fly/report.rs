@@ -7,6 +7,13 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FlyReport {
     pub env: String,
+    /// Blimp: the plant flown (what its model declares).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plant: Option<String>,
+    /// Blimp: buoyancy minus weight at the start, N (up positive): what the
+    /// buoyancy level applied under the protocol's rule.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub net_vertical_force_n: Option<f64>,
     pub controller: String,
     pub q: f64,
     pub wind_mps: f64,
@@ -55,7 +62,11 @@ impl std::fmt::Display for FlyReport {
         writeln!(f, "{} / {} (q = {}), seed {}", self.env, self.controller, self.q, self.seed)?;
         if self.env == "blimp" {
             let protocol = self.protocol.map(Protocol::as_str).unwrap_or("?");
+            writeln!(f, "plant        {}", self.plant.as_deref().unwrap_or("?"))?;
             writeln!(f, "conditions   wind {} m/s, buoyancy {}, protocol {protocol}", self.wind_mps, self.buoyancy)?;
+            if let Some(n) = self.net_vertical_force_n {
+                writeln!(f, "net lift     {n:+.2} N (buoyancy - weight at the start)")?;
+            }
             if let Some(w) = self.wind_mean_mps {
                 writeln!(f, "mean wind    ({:.3}, {:.3}, {:.3}) m/s", w[0], w[1], w[2])?;
             }

@@ -10,6 +10,7 @@ use super::training::TrainingVariant;
 use super::SweepError;
 use crate::eval::controllers::{ControllerKind, EnvKind};
 use crate::eval::fly::TrajectoryKind;
+use crate::physics::plant::PlantSpec;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
@@ -160,7 +161,9 @@ pub struct SweepFile {
     /// b_score sums over trials (default) or row means.
     #[serde(default)]
     pub b_score_sums: BScoreSums,
-    /// MJCF model [default: the bundled models/blimp.xml].
+    /// The plant: `physical` (default), `gazebo` or an MJCF file
+    /// (relative to the sweep file); `model` is the older name of a path.
+    pub plant: Option<String>,
     pub model: Option<PathBuf>,
     /// Defaults for groups.
     pub q: Option<Axis>,
@@ -229,6 +232,8 @@ pub struct Sweep {
     pub paper_table: Option<PaperTable>,
     pub b_score_sums: BScoreSums,
     pub model: PathBuf,
+    /// The plant the model declares (results and tables name it).
+    pub plant: String,
     pub controllers: Vec<SweepController>,
     pub groups: Vec<Group>,
     pub training: BTreeMap<String, TrainingVariant>,
@@ -238,10 +243,26 @@ impl Sweep {
     /// Reads and validates a sweep file; relative policy and model paths
     /// are taken from the file's directory.
     pub fn load(path: &Path, trials_override: Option<usize>) -> Result<Self, SweepError> {
+        Self::load_on(path, trials_override, None)
+    }
+
+    /// Like [`Sweep::load`], on `plant` instead of the file's (`sweep
+    /// --plant`): the same sweep on another plant, with that plant's
+    /// bundled agents where the file names none.
+    pub fn load_on(path: &Path, trials_override: Option<usize>, plant: Option<&PlantSpec>) -> Result<Self, SweepError> {
         let text = std::fs::read_to_string(path).map_err(|e| SweepError::io(path, e))?;
         let base = path.parent().unwrap_or(Path::new("."));
-        Self::parse(&text, base, trials_override)
-            .map_err(|e| SweepError::Config { file: path.display().to_string(), message: e.message() })
+        let wrap = |e: SweepError| SweepError::Config { file: path.display().to_string(), message: e.message() };
+        let mut file: SweepFile =
+            toml::from_str(&text).map_err(|e| wrap(SweepError::config("", e.to_string().trim_end())))?;
+        if let Some(p) = plant {
+            file.model = None;
+            file.plant = Some(match p {
+                PlantSpec::Path(path) => std::path::absolute(path).unwrap_or_else(|_| path.clone()).display().to_string(),
+                named => named.label(),
+            });
+        }
+        Self::from_file(file, base, trials_override).map_err(wrap)
     }
 
     /// Parses a sweep from TOML text (`base`: where relative paths start).
@@ -263,6 +284,23 @@ impl Sweep {
             return Err(SweepError::config("controllers", "the sweep needs at least one [[controllers]] entry"));
         }
         let resolve = |p: &PathBuf| if p.is_absolute() { p.clone() } else { base.join(p) };
+        let model = match (&f.plant, &f.model) {
+            (Some(_), Some(_)) => return Err(SweepError::config("plant", "give plant or model, not both")),
+            (Some(p), None) => match p.parse::<PlantSpec>().map_err(|m| SweepError::config("plant", m))? {
+                PlantSpec::Path(path) => resolve(&path),
+                named => named.model_path(),
+            },
+            (None, Some(path)) => resolve(path),
+            (None, None) => PlantSpec::Physical.model_path(),
+        };
+        let plant = match f.env {
+            EnvKind::Turtle => "none".to_string(),
+            EnvKind::Blimp => {
+                let m = crate::mujoco::Model::from_xml_path(&model)
+                    .map_err(|e| SweepError::config("plant", format!("model {}: {e}", model.display())))?;
+                crate::physics::terms::plant_name(&m)
+            }
+        };
         let mut controllers: Vec<SweepController> = Vec::new();
         for (i, c) in f.controllers.iter().enumerate() {
             let key = format!("controllers[{i}]");
@@ -291,12 +329,6 @@ impl Sweep {
                     ),
                 ));
             }
-            if c.kind.needs_policy() && c.policy.is_none() && c.train.is_none() {
-                return Err(SweepError::config(
-                    &key,
-                    format!("'{}' needs a policy = \"DIR\" or train = \"VARIANT\"", c.kind.as_str()),
-                ));
-            }
             if let Some(t) = &c.train {
                 if !f.training.contains_key(t) {
                     return Err(SweepError::config(
@@ -311,7 +343,13 @@ impl Sweep {
             controllers.push(SweepController {
                 name,
                 kind: c.kind,
-                policy: c.policy.as_ref().map(resolve),
+                // Neither policy nor train: the bundled agent trained on
+                // this sweep's plant.
+                policy: c.policy.as_ref().map(resolve).or_else(|| {
+                    (c.kind.needs_policy() && c.train.is_none()).then(|| {
+                        crate::rl::default_policy_dir(&crate::eval::fly::default_policy_name(f.env, c.kind, &plant))
+                    })
+                }),
                 train: c.train.clone(),
             });
         }
@@ -428,7 +466,6 @@ impl Sweep {
             split.dedup();
             groups.push(Group { name: g.name.clone(), cells, split });
         }
-        let model = f.model.as_ref().map(resolve).unwrap_or_else(crate::physics::default_model_path);
         Ok(Sweep {
             name: f.name.clone().unwrap_or_else(|| "sweep".into()),
             env: f.env,
@@ -440,6 +477,7 @@ impl Sweep {
             paper_table: f.paper_table,
             b_score_sums: f.b_score_sums,
             model,
+            plant,
             controllers,
             groups,
             training: f.training,

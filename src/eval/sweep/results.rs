@@ -5,12 +5,14 @@ use super::SweepError;
 use std::io::Write;
 use std::path::Path;
 
-pub const HEADER: &str = "controller,q,wind_mps,wind_x_mps,wind_y_mps,wind_z_mps,buoyancy,trial,seed,success,\
+pub const HEADER: &str = "plant,controller,q,wind_mps,wind_x_mps,wind_y_mps,wind_z_mps,buoyancy,trial,seed,success,\
 fail_reason,T_steps,L_m,E,mean_ground_speed_mps";
 
 /// One finished trial.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrialRow {
+    /// The plant flown (what its model declares).
+    pub plant: String,
     pub controller: String,
     pub q: f64,
     pub wind_mps: f64,
@@ -46,7 +48,8 @@ impl TrialRow {
     pub fn to_line(&self) -> String {
         let w = self.wind_vector_mps;
         format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            quote(&self.plant),
             quote(&self.controller),
             self.q,
             self.wind_mps,
@@ -66,10 +69,12 @@ impl TrialRow {
     }
 
     pub fn parse(line: &str) -> Result<Self, String> {
-        let f = split(line)?;
-        if f.len() != 15 {
-            return Err(format!("expected 15 fields, found {}", f.len()));
+        let all = split(line)?;
+        if all.len() != 16 {
+            return Err(format!("expected 16 fields, found {}", all.len()));
         }
+        let plant = all[0].clone();
+        let f = &all[1..];
         let num = |i: usize, name: &str| -> Result<f64, String> {
             f[i].parse::<f64>().map_err(|_| format!("{name} '{}' is not a number", f[i]))
         };
@@ -82,6 +87,7 @@ impl TrialRow {
             other => return Err(format!("success '{other}' is not true or false")),
         };
         Ok(TrialRow {
+            plant,
             controller: f[0].clone(),
             q: num(1, "q")?,
             wind_mps: num(2, "wind_mps")?,

@@ -100,6 +100,7 @@ pub fn run_trial(
     });
     let c = &sweep.controllers[t.cell.controller];
     let row = TrialRow {
+        plant: report.plant.clone().unwrap_or_else(|| sweep.plant.clone()),
         controller: c.name.clone(),
         q: t.cell.q,
         wind_mps: t.cell.wind_mps,

@@ -11,6 +11,8 @@ use std::fmt::Write as _;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct TableRow {
+    /// The plant flown (the sweep's).
+    pub plant: String,
     /// The group, with the split values when the group is split.
     pub group: String,
     /// The group's name alone (paper lookups).
@@ -28,7 +30,7 @@ pub struct TableRow {
     pub mean_ground_speed_mps: Option<f64>,
 }
 
-pub const CSV_HEADER: &str = "group,controller,q,wind_mps,buoyancy,trials,fails,T_steps,L_m,E,b_score";
+pub const CSV_HEADER: &str = "plant,group,controller,q,wind_mps,buoyancy,trials,fails,T_steps,L_m,E,b_score";
 
 /// The table of a sweep from its finished trials (rows of trials not yet
 /// run count as neither successes nor failures).
@@ -91,6 +93,7 @@ pub fn build(sweep: &Sweep, rows: &[TrialRow]) -> Vec<TableRow> {
                 let speed =
                     (!ok.is_empty()).then(|| ok.iter().map(|r| r.mean_ground_speed_mps).sum::<f64>() / ok.len() as f64);
                 out.push(TableRow {
+                    plant: sweep.plant.clone(),
                     group: label.clone(),
                     group_name: g.name.clone(),
                     controller: name(cell),
@@ -141,7 +144,8 @@ pub fn to_csv(rows: &[TableRow]) -> String {
     for r in rows {
         writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{}",
+            quote(&r.plant),
             quote(&r.group),
             quote(&r.controller),
             r.q,
@@ -171,8 +175,9 @@ pub fn to_markdown(sweep: &Sweep, rows: &[TableRow], expected_trials: usize, don
     writeln!(s, "# Sweep {}\n", sweep.name).unwrap();
     writeln!(
         s,
-        "{env}, protocol {}, {} trial(s) per cell, base seed {}; {done_trials} of {expected_trials} trials done. \
+        "{env}, plant {}, protocol {}, {} trial(s) per cell, base seed {}; {done_trials} of {expected_trials} trials done. \
          T, L, E are means over the successful trials; fails counts the others.\n",
+        sweep.plant,
         sweep.protocol.as_str(),
         sweep.trials,
         sweep.base_seed

@@ -7,7 +7,9 @@ use crate::mujoco::Data;
 use crate::physics::added_mass::{cross, sub};
 use crate::physics::aero::{axial_drag, bluff_drag, crossflow_drag};
 use crate::physics::frames::BodyToWorld;
-use crate::physics::params::PartIds;
+use crate::physics::gazebo::liftdrag_force;
+use crate::physics::params::{AeroParams, PartIds};
+use crate::physics::terms::WindForm;
 use crate::physics::PhysicsError;
 
 impl Blimp {
@@ -49,63 +51,90 @@ impl Blimp {
         };
 
         let centre = d.site_xpos(ids.cb_site);
-        // Buoyancy (world up) and axial drag at the envelope centre.
-        add(0, centre, [0.0, 0.0, self.buoyancy_level * p.buoyancy_lift_n]);
-        let v_centre = rot.to_body(air_velocity(hull, centre));
-        let fx = axial_drag(rho, p.hull_cd0, p.hull_frontal_area_m2, v_centre[0]);
-        add(0, centre, rot.to_world([fx, 0.0, 0.0]));
-        // Viscous cross-flow drag acts all along the hull. Aft of the
-        // separation point the boundary layer is separated and the
-        // potential-flow pressure that the added mass's Munk couple assumes
-        // is not recovered, so that part of the couple is taken back there
-        // (slender-body distribution of the added-mass lift, (k2 - k1) rho
-        // U v_n dA/dx per unit length).
-        let [a_m, b_m] = p.hull_semi_axes_m;
-        let x_sep = p.hull_separation_x_m;
-        let munk = self.solver.added_mass.munk_coefficient_kg_m3();
-        for st in p.hull_stations() {
-            let (x, radius, dx) = (st.x_m, st.radius_m, st.dx_m);
-            let pos = add3(centre, rot.to_world([x, 0.0, 0.0]));
-            let v_b = rot.to_body(air_velocity(hull, pos));
-            let mut f_b = crossflow_drag(rho, p.hull_crossflow_cd, 2.0 * radius * dx, v_b);
-            if x < x_sep {
-                let da_dx = -2.0 * std::f64::consts::PI * b_m * b_m * x / (a_m * a_m);
-                let k_pot = -munk * v_b[0] * da_dx * dx;
-                f_b[1] += k_pot * v_b[1];
-                f_b[2] += k_pot * v_b[2];
+        // Buoyancy, world up at the envelope centre.
+        add(0, centre, [0.0, 0.0, self.lift_n()]);
+        match &p.aero {
+            AeroParams::Physical(a) => {
+                // Axial drag at the envelope centre.
+                let v_centre = rot.to_body(air_velocity(hull, centre));
+                let fx = axial_drag(rho, a.hull_cd0, p.hull_frontal_area_m2, v_centre[0]);
+                add(0, centre, rot.to_world([fx, 0.0, 0.0]));
+                // Viscous cross-flow drag acts all along the hull. Aft of the
+                // separation point the boundary layer is separated and the
+                // potential-flow pressure that the added mass's Munk couple
+                // assumes is not recovered, so that part of the couple is
+                // taken back there (slender-body distribution of the
+                // added-mass lift, (k2 - k1) rho U v_n dA/dx per unit length).
+                let [a_m, b_m] = p.hull_semi_axes_m;
+                let x_sep = a.hull_separation_x_m;
+                let munk = self.solver.added_mass.munk_coefficient_kg_m3();
+                for st in p.hull_stations() {
+                    let (x, radius, dx) = (st.x_m, st.radius_m, st.dx_m);
+                    let pos = add3(centre, rot.to_world([x, 0.0, 0.0]));
+                    let v_b = rot.to_body(air_velocity(hull, pos));
+                    let mut f_b = crossflow_drag(rho, a.hull_crossflow_cd, 2.0 * radius * dx, v_b);
+                    if x < x_sep {
+                        let da_dx = -2.0 * std::f64::consts::PI * b_m * b_m * x / (a_m * a_m);
+                        let k_pot = -munk * v_b[0] * da_dx * dx;
+                        f_b[1] += k_pot * v_b[1];
+                        f_b[2] += k_pot * v_b[2];
+                    }
+                    add(0, pos, rot.to_world(f_b));
+                }
+                // Appendages: bluff-body drag at their sites.
+                for item in &ids.drag_items {
+                    let pos = d.site_xpos(item.site);
+                    let f = bluff_drag(rho, item.cda_m2, air_velocity(item.body, pos));
+                    add(ids.part_of(item.body), pos, f);
+                }
+                // Fins (on the hull) and flaps (on their own bodies).
+                for &s in &ids.fin_sites {
+                    let pos = d.site_xpos(s);
+                    let rs = BodyToWorld::from_matrix(d.site_xmat(s));
+                    let v_local = rs.to_body(air_velocity(hull, pos));
+                    add(0, pos, rs.to_world(a.fin.plate_force(rho, v_local)));
+                }
+                for (i, (&s, &body)) in ids.flap_sites.iter().zip(&ids.flap_bodies).enumerate() {
+                    let pos = d.site_xpos(s);
+                    let rs = BodyToWorld::from_matrix(d.site_xmat(s));
+                    let v_local = rs.to_body(air_velocity(body, pos));
+                    add(1 + i, pos, rs.to_world(a.flap.plate_force(rho, v_local)));
+                }
             }
-            add(0, pos, rot.to_world(f_b));
+            AeroParams::GazeboLiftdrag(families) => {
+                // The ten finliftdrag instances: velocity at the link
+                // origin, force at the link's centre of mass.
+                for (k, item) in ids.liftdrag.iter().enumerate() {
+                    let pos = d.site_xpos(item.site);
+                    let rs = BodyToWorld::from_matrix(d.site_xmat(item.site));
+                    let r = liftdrag_force(
+                        &families[item.family],
+                        rho,
+                        air_velocity(item.body, pos),
+                        rs.to_world([1.0, 0.0, 0.0]),
+                        rs.to_world([0.0, 0.0, 1.0]),
+                        pos[2],
+                    );
+                    let at = if item.force_at_body_com { d.xipos(item.body) } else { pos };
+                    add(ids.part_of(item.body), at, r.force_n);
+                    self.liftdrag_out[k] = r;
+                }
+            }
         }
-        // The gust's inertial force: the pressure gradient that accelerates
-        // the air (Froude-Krylov, rho V U') and the added mass of the
-        // accelerating air (M_A U', body axes), at the centre.
-        let ag_b = rot.to_body(self.gust_accel_world);
-        let ma = &self.solver.added_mass.diag;
-        let m_f = self.displaced_air_kg;
-        let f_gust_b = [(m_f + ma[0]) * ag_b[0], (m_f + ma[1]) * ag_b[1], (m_f + ma[2]) * ag_b[2]];
-        add(0, centre, rot.to_world(f_gust_b));
-        // Appendages: bluff-body drag at their sites.
-        for item in &ids.drag_items {
-            let pos = d.site_xpos(item.site);
-            let f = bluff_drag(rho, item.cda_m2, air_velocity(item.body, pos));
-            add(ids.part_of(item.body), pos, f);
-        }
-        // Fins (on the hull) and flaps (on their own bodies).
-        for &s in &ids.fin_sites {
-            let pos = d.site_xpos(s);
-            let rs = BodyToWorld::from_matrix(d.site_xmat(s));
-            let v_local = rs.to_body(air_velocity(hull, pos));
-            add(0, pos, rs.to_world(p.fin.plate_force(rho, v_local)));
-        }
-        for (i, (&s, &body)) in ids.flap_sites.iter().zip(&ids.flap_bodies).enumerate() {
-            let pos = d.site_xpos(s);
-            let rs = BodyToWorld::from_matrix(d.site_xmat(s));
-            let v_local = rs.to_body(air_velocity(body, pos));
-            add(1 + i, pos, rs.to_world(p.flap.plate_force(rho, v_local)));
+        if p.terms.wind == WindForm::Dryden {
+            // The gust's inertial force: the pressure gradient that
+            // accelerates the air (Froude-Krylov, rho V U') and the added
+            // mass of the accelerating air (M_A U', body axes), at the
+            // centre.
+            let ag_b = rot.to_body(self.gust_accel_world);
+            let ma = &self.solver.added_mass.diag;
+            let m_f = self.displaced_air_kg;
+            let f_gust_b = [(m_f + ma[0]) * ag_b[0], (m_f + ma[1]) * ag_b[1], (m_f + ma[2]) * ag_b[2]];
+            add(0, centre, rot.to_world(f_gust_b));
         }
         // Thrust along each thruster site's z axis; a main propeller's
         // inflow is the air speed through its disc along the way it pushes.
-        let w = self.actuators.motor_speed;
+        let w = self.thrust_speed;
         let mut thrusts = [0.0; 3];
         let mut inflows = [0.0; 2];
         for (k, (&s, part)) in ids.thruster_sites.iter().zip([5, 5, 0]).enumerate() {

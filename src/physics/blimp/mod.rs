@@ -29,9 +29,11 @@ use super::actuators::{clamp_command, ActuatorState, Targets};
 use super::added_mass::{AddedMassSolver, AddedMassTerms};
 use super::dryden::{Dryden, DrydenParams};
 use super::frames::BodyToWorld;
+use super::gazebo::LiftDragForce;
 use super::lamb::{spheroid_volume_m3, AddedMass};
 use super::params::{check_solver_preconditions, BlimpParams, PartIds};
-use super::{BlimpConfig, PhysicsError, WindConfig};
+use super::terms::{MotorForm, ServoForm};
+use super::{BlimpConfig, BuoyancyRule, PhysicsError, WindConfig};
 use crate::mujoco::{Data, Model};
 use serde::Serialize;
 use std::path::PathBuf;
@@ -88,6 +90,7 @@ pub struct Blimp {
     ids: PartIds,
     solver: AddedMassSolver,
     buoyancy_level: f64,
+    buoyancy_rule: BuoyancyRule,
     wind: WindConfig,
     command: [f64; 4],
     actuators: ActuatorState,
@@ -102,6 +105,13 @@ pub struct Blimp {
     displaced_air_kg: f64,
     wind_world: [f64; 3],
     thrusts_n: [f64; 3],
+    /// Motor speeds the force stage turns into thrust: this step's (the
+    /// physical motors) or the previous step's (rotors' motor model reads
+    /// the joint velocity before it filters the command).
+    thrust_speed: [f64; 3],
+    /// What each finliftdrag instance computed in the last force stage
+    /// (gazebo aerodynamics; `PartIds::liftdrag` order).
+    liftdrag_out: [LiftDragForce; 10],
     /// Axial inflow of the two main propellers in the last step, m/s.
     inflow_mps: [f64; 2],
     /// (time, reason) of a divergence, repeated until the next reset.
@@ -160,7 +170,7 @@ impl Blimp {
         }
         check_solver_preconditions(&model)?;
         let params = BlimpParams::from_model(&model)?;
-        let ids = PartIds::from_model(&model)?;
+        let ids = PartIds::from_model(&model, &params.terms)?;
         let [a_m, b_m] = params.hull_semi_axes_m;
         let added = AddedMass::spheroid(a_m, b_m, params.density_kg_m3)?;
         let solver = AddedMassSolver::new(added, model.nv());
@@ -179,6 +189,7 @@ impl Blimp {
             ids,
             solver,
             buoyancy_level: config.buoyancy_level,
+            buoyancy_rule: config.buoyancy_rule,
             wind: config.wind.clone(),
             command: [0.0; 4],
             actuators,
@@ -190,6 +201,8 @@ impl Blimp {
             displaced_air_kg,
             wind_world: [0.0; 3],
             thrusts_n: [0.0; 3],
+            thrust_speed: [0.0; 3],
+            liftdrag_out: [LiftDragForce::default(); 10],
             inflow_mps: [0.0; 2],
             diverged: None,
             last_added_mass: AddedMassTerms::default(),
@@ -245,19 +258,32 @@ impl Blimp {
         self.data.forward()?;
         self.start_gust_filter();
         self.thrusts_n = self.params.actuators.static_thrust_n(self.actuators.motor_speed);
+        self.thrust_speed = self.actuators.motor_speed;
         self.last_added_mass = AddedMassTerms::default();
         Ok(())
     }
 
-    /// Scales the lift: 1.0 nominal (neutral), 0.93 heavy, 1.07 light.
+    /// Sets the buoyancy level, read by the rule the blimp was built with
+    /// (0.93 heavy, 1.00 nominal, 1.07 light).
     pub fn set_buoyancy_level(&mut self, b: f64) -> Result<(), PhysicsError> {
         check_buoyancy(b)?;
         self.buoyancy_level = b;
         Ok(())
     }
 
+    /// Sets the buoyancy level and what it means.
+    pub fn set_buoyancy(&mut self, b: f64, rule: BuoyancyRule) -> Result<(), PhysicsError> {
+        self.set_buoyancy_level(b)?;
+        self.buoyancy_rule = rule;
+        Ok(())
+    }
+
     pub fn buoyancy_level(&self) -> f64 {
         self.buoyancy_level
+    }
+
+    pub fn buoyancy_rule(&self) -> BuoyancyRule {
+        self.buoyancy_rule
     }
 
     /// Holds the 4 commands [rudder zeta, elevator eta, servo epsilon,
@@ -301,6 +327,16 @@ impl Blimp {
 
     fn physics_step_inner(&mut self, targets: &Targets) -> Result<(), PhysicsError> {
         let dt = self.model.timestep_s();
+        let terms = self.params.terms;
+        let speed_before = self.actuators.motor_speed;
+        let kinematic = terms.servos == ServoForm::Kinematic;
+        if kinematic {
+            // ros_control's position interface sets the joints to the
+            // slewed command before the physics runs; their own motion is
+            // not integrated.
+            self.actuators.advance(&self.params.actuators, targets, dt);
+            self.set_servo_joints();
+        }
         self.data.step1()?;
         if self.data.nefc() != 0 {
             return Err(PhysicsError::InvalidModel(format!(
@@ -309,15 +345,33 @@ impl Blimp {
                 self.data.nefc()
             )));
         }
-        self.actuators.advance(&self.params.actuators, targets, dt);
+        if !kinematic {
+            self.actuators.advance(&self.params.actuators, targets, dt);
+        }
+        self.thrust_speed = match terms.motors {
+            MotorForm::InflowLapse => self.actuators.motor_speed,
+            MotorForm::Gazebo => speed_before,
+        };
         self.write_servo_setpoints(false);
         self.advance_gust_filter(dt);
         self.apply_forces();
         self.data.fwd_actuation()?;
-        let rot = BodyToWorld::from_matrix(self.data.xmat(self.ids.hull_body));
-        self.last_added_mass = self.solver.apply(&mut self.data, &rot, self.wind_world)?;
+        if terms.added_mass {
+            let rot = BodyToWorld::from_matrix(self.data.xmat(self.ids.hull_body));
+            self.last_added_mass = self.solver.apply(&mut self.data, &rot, self.wind_world)?;
+        }
         self.data.step2()?;
         self.check_state()
+    }
+
+    /// Puts the servo joints at their setpoints, at rest relative to the
+    /// hull (the kinematic servos).
+    fn set_servo_joints(&mut self) {
+        self.write_servo_setpoints(true);
+        let qvel = self.data.qvel_mut();
+        for &dof in &self.ids.servo_dof {
+            qvel[dof] = 0.0;
+        }
     }
 
     /// Targets of a command (for callers driving `physics_step` directly).

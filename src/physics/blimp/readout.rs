@@ -7,7 +7,9 @@ use crate::physics::actuators::ActuatorState;
 use crate::physics::added_mass::{sub, AddedMassTerms};
 use crate::physics::frames::BodyToWorld;
 use crate::physics::lamb::AddedMass;
-use crate::physics::params::BlimpParams;
+use crate::physics::gazebo;
+use crate::physics::params::{BlimpParams, BuoyancyParams};
+use crate::physics::BuoyancyRule;
 use std::sync::Arc;
 
 impl Blimp {
@@ -66,9 +68,29 @@ impl Blimp {
         self.model.total_mass_kg() * norm3(g)
     }
 
-    /// Net lift at the current buoyancy level, N.
+    /// Net lift at the current buoyancy level and altitude, N (world up).
     pub fn lift_n(&self) -> f64 {
-        self.buoyancy_level * self.params.buoyancy_lift_n
+        let b = self.buoyancy_level;
+        match (&self.params.buoyancy, self.buoyancy_rule) {
+            (BuoyancyParams::Lift { lift_n }, BuoyancyRule::LiftRatio) => b * lift_n,
+            (BuoyancyParams::Lift { lift_n }, BuoyancyRule::AuthorsTest) => {
+                lift_n * (1.0 + gazebo::authors_test_net_fraction(b))
+            }
+            (BuoyancyParams::GazeboDynamicvolume { .. }, BuoyancyRule::LiftRatio) => b * self.weight_n(),
+            (BuoyancyParams::GazeboDynamicvolume { helium_mass_kg, reference_altitude_m }, BuoyancyRule::AuthorsTest) => {
+                let z = match self.ids.base_link_site {
+                    Some(s) => self.data.site_xpos(s)[2],
+                    None => self.data.qpos()[2],
+                };
+                gazebo::dynamicvolume_lift_n(z, gazebo::helium_mass_kg(*helium_mass_kg, b), *reference_altitude_m)
+            }
+        }
+    }
+
+    /// Each finliftdrag instance's name and what it computed in the last
+    /// force stage (gazebo aerodynamics only; empty otherwise).
+    pub fn liftdrag_forces(&self) -> Vec<(&'static str, gazebo::LiftDragForce)> {
+        self.ids.liftdrag.iter().zip(&self.liftdrag_out).map(|(item, f)| (item.name, *f)).collect()
     }
 
     /// The appendage drag items of the model.

@@ -5,6 +5,7 @@
 use super::{add3, norm3, Blimp};
 use crate::physics::added_mass::sub;
 use crate::physics::dryden::{Dryden, DrydenParams};
+use crate::physics::terms::WindForm;
 use crate::physics::{PhysicsError, WindConfig};
 
 pub(super) fn mix_seed(a: u64, b: u64) -> u64 {
@@ -44,6 +45,13 @@ impl Blimp {
     pub(super) fn advance_gust_filter(&mut self, dt_s: f64) {
         let t = self.data.time_s();
         let raw = self.gust_world(t);
+        if self.params.terms.wind == WindForm::GazeboNormwind {
+            // normwind: one wind vector for the whole vehicle, no inertia.
+            self.gust_filtered_world = raw;
+            self.gust_accel_world = [0.0; 3];
+            self.wind_world = add3(self.wind.mean_mps, raw);
+            return;
+        }
         let tau = 2.0 * self.params.hull_semi_axes_m[0] / self.penetration_speed_mps();
         let k = 1.0 - (-dt_s / tau).exp();
         for ((filtered, accel), raw) in self.gust_filtered_world.iter_mut().zip(&mut self.gust_accel_world).zip(raw) {
@@ -55,6 +63,10 @@ impl Blimp {
 
     /// Airspeed that turns the gusts' spatial scales into time, m/s.
     pub(super) fn penetration_speed_mps(&self) -> f64 {
+        if let Some(w20) = self.params.fixed_turbulence_w20_mps {
+            // normwind converts the spatial scales with W20 itself.
+            return w20;
+        }
         let qvel = self.data.qvel();
         let air = sub([qvel[0], qvel[1], qvel[2]], self.wind_world);
         norm3(air).max(self.params.dryden_min_airspeed_mps)
@@ -107,6 +119,9 @@ impl Blimp {
     /// its own, or by default the horizontal mean wind speed (the original's
     /// rule).
     pub(super) fn w20(&self) -> f64 {
+        if let Some(w20) = self.params.fixed_turbulence_w20_mps {
+            return w20;
+        }
         self.wind.turbulence_w20_mps.unwrap_or_else(|| self.wind.mean_mps[0].hypot(self.wind.mean_mps[1]))
     }
 
