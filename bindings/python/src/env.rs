@@ -274,6 +274,9 @@ impl Env {
         let info = PyDict::new(py);
         info.set_item(intern!(py, "seed"), seed)?;
         info.set_item(intern!(py, "q"), st.env.current_q())?;
+        if let Some(plant) = st.env.plant() {
+            info.set_item(intern!(py, "plant"), plant)?;
+        }
         if let Some(w) = waypoints {
             let flat: Vec<f64> = w.iter().flatten().copied().collect();
             let n = w.len();

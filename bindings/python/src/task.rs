@@ -15,6 +15,7 @@ use blimpsim::env::metrics::WindowedMetrics;
 use blimpsim::env::turtle::{turtle_env, TurtleEnv, TurtleTestAccumulator};
 use blimpsim::env::EnvKind;
 use blimpsim::eval::controllers::base_controller;
+use blimpsim::eval::fly::{paper_thrust_cap, Protocol};
 use blimpsim::mujoco::Model;
 use blimpsim::physics::{Blimp, BlimpConfig};
 use std::sync::{Arc, Mutex};
@@ -93,6 +94,8 @@ pub type SummarySlot = Arc<Mutex<Option<Summary>>>;
 pub struct TaskEnv {
     spec: Arc<Spec>,
     inner: Inner,
+    /// The plant the blimp's model declares (`physical`, `gazebo`, `custom`).
+    plant: Option<String>,
     tally: Tally,
     /// Where a finished episode's summary goes (read by the vector env).
     slot: Option<SummarySlot>,
@@ -104,19 +107,34 @@ impl TaskEnv {
     pub fn new(spec: Arc<Spec>, model: Option<&Arc<Model>>) -> Result<TaskEnv, EnvError> {
         let kind = spec.task.env_kind();
         let base = base_controller(kind, spec.controller).map_err(|e| EnvError::Config(crate::errors::chain(&e)))?;
+        let mut plant = None;
         let inner = match spec.task {
             Task::Coil | Task::Waypoints => {
                 let model = match model {
                     Some(m) => Arc::clone(m),
                     None => Arc::new(load_model(&spec)?),
                 };
-                let blimp = Blimp::new(model, &BlimpConfig::default())
-                    .map_err(|e| EnvError::Config(format!("plant {:?}: {}", spec.plant, crate::errors::chain(&e))))?;
-                Inner::Blimp(Box::new(blimp_nav_env(spec.blimp_config(), blimp, base, spec.q, spec.q_mode)?))
+                plant = Some(blimpsim::physics::terms::plant_name(&model));
+                let config_error = |m: String| EnvError::Config(format!("plant {:?}: {m}", spec.plant));
+                // As `fly` builds its blimp (eval::fly::fly_blimp): the
+                // paper protocol's thrust cap is the model's, the buoyancy
+                // level means what the protocol says.
+                let mut cfg = spec.blimp_config();
+                if spec.protocol == Protocol::Paper {
+                    cfg.applied_thrust_max =
+                        paper_thrust_cap(&model).map_err(|e| config_error(crate::errors::chain(&e)))?;
+                }
+                let physics = BlimpConfig {
+                    buoyancy_level: spec.buoyancy,
+                    buoyancy_rule: cfg.buoyancy_rule,
+                    ..Default::default()
+                };
+                let blimp = Blimp::new(model, &physics).map_err(|e| config_error(crate::errors::chain(&e)))?;
+                Inner::Blimp(Box::new(blimp_nav_env(cfg, blimp, base, spec.q, spec.q_mode)?))
             }
             Task::Turtle => Inner::Turtle(Box::new(turtle_env(spec.turtle_config(), base, spec.q, spec.q_mode)?)),
         };
-        Ok(TaskEnv { tally: Tally::new(kind), spec, inner, slot: None, last_summary: None })
+        Ok(TaskEnv { tally: Tally::new(kind), spec, inner, plant, slot: None, last_summary: None })
     }
 
     pub fn with_slot(mut self, slot: SummarySlot) -> Self {
@@ -129,6 +147,9 @@ impl TaskEnv {
     }
     pub fn inner(&self) -> &Inner {
         &self.inner
+    }
+    pub fn plant(&self) -> Option<&str> {
+        self.plant.as_deref()
     }
 
     /// The summary of the episode that ended last (None until one ends).

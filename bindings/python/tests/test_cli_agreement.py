@@ -29,6 +29,17 @@ def test_coil_flight_equals_fly_json_exactly(cli):
     assert cli_report["success"] and info["is_success"]
 
 
+def test_gazebo_plant_flies_as_fly_plant_gazebo(cli):
+    env = gym.make("blimpsim/BlimpCoil-v0", controller="hinf", q=1.0, plant="gazebo")
+    _, reset_info = env.reset(seed=1)
+    assert reset_info["plant"] == "gazebo"
+    info, _ = fly_python(env, 1)
+    rep = fly_json(cli, "--controller", "hinf", "--seed", "1", "--plant", "gazebo")
+    assert rep["plant"] == "gazebo"
+    for key in ("T_steps", "L_m", "E", "hits", "success", "sim_time_s"):
+        assert info[key] == rep[key], key
+
+
 def test_pid_coil_in_paper_wind_equals_fly_json(cli):
     env = gym.make("blimpsim/BlimpCoil-v0", controller="pid", q=1.0, wind=1.0, buoyancy=1.07)
     info, _ = fly_python(env, 3)
@@ -44,9 +55,10 @@ def test_turtle_test_episode_equals_fly_json(cli):
         assert info[key] == rep[key], key
 
 
-def test_python_log_passes_replay_verify(cli, tmp_path):
+@pytest.mark.parametrize("plant", ["physical", "gazebo"])
+def test_python_log_passes_replay_verify(cli, tmp_path, plant):
     path = tmp_path / "coil.mcap"
-    env = gym.make("blimpsim/BlimpCoil-v0", controller="hinf", q=1.0, log_path=path)
+    env = gym.make("blimpsim/BlimpCoil-v0", controller="hinf", q=1.0, plant=plant, log_path=path)
     info, steps = fly_python(env, 0)
     env.close()
     out = run_cli(cli, "replay", str(path), "--verify")

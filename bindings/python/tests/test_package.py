@@ -59,9 +59,10 @@ def test_the_extension_links_no_libtorch():
 
 
 def test_models_are_package_data():
-    path = Path(blimpsim.model_path("physical"))
-    assert path.is_file() and path.name == "blimp.xml"
-    assert Path(blimpsim.__file__).parent in path.parents
+    for plant, name in (("physical", "blimp.xml"), ("gazebo", "blimp-gazebo.xml")):
+        path = Path(blimpsim.model_path(plant))
+        assert path.is_file() and path.name == name
+        assert Path(blimpsim.__file__).parent in path.parents
 
 
 def test_blimpsim_and_torch_in_one_process():

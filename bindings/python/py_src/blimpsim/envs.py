@@ -40,7 +40,7 @@ def model_path(plant: str | os.PathLike[str] = "physical") -> str:
     if isinstance(plant, str) and plant in _PLANT_MODELS:
         path = resources.files("blimpsim") / "models" / _PLANT_MODELS[plant]
         if not path.is_file():
-            raise ValueError(f"plant {plant!r}: this build of blimpsim has no {_PLANT_MODELS[plant]} (plants here: physical)")
+            raise ValueError(f"plant {plant!r}: the package data has no {_PLANT_MODELS[plant]}")
         return str(path)
     path = Path(plant)
     if path.suffix.lower() != ".xml" or not path.is_file():
