@@ -119,14 +119,15 @@ fn number(kw: &Bound<'_, PyDict>, key: &str, default: f64) -> PyResult<f64> {
 }
 
 pub fn number_of(v: &Bound<'_, PyAny>, key: &str) -> PyResult<f64> {
-    if v.is_instance_of::<PyBool>() || !(v.is_instance_of::<PyFloat>() || v.is_instance_of::<PyInt>()) {
-        // NumPy scalars are not float/int subclasses (except float64): accept
-        // anything with __float__ that is not a bool or a str.
-        if v.is_instance_of::<PyBool>() || v.is_instance_of::<PyString>() || !v.hasattr("__float__")? {
-            return Err(PyTypeError::new_err(format!("{key} must be a number, got {}", type_name(v))));
-        }
+    // int, float and NumPy's number scalars (anything with __float__), but
+    // not bools or strings, which Python would convert silently.
+    let numeric = v.is_instance_of::<PyFloat>() || v.is_instance_of::<PyInt>() || v.hasattr("__float__")?;
+    let excluded = v.is_instance_of::<PyBool>() || v.is_instance_of::<PyString>() || type_name(v) == "bool_";
+    let not_a_number = || PyTypeError::new_err(format!("{key} must be a number, got {}", type_name(v)));
+    if !numeric || excluded {
+        return Err(not_a_number());
     }
-    v.extract::<f64>().map_err(|_| PyTypeError::new_err(format!("{key} must be a number, got {}", type_name(v))))
+    v.extract::<f64>().map_err(|_| not_a_number())
 }
 
 fn boolean(kw: &Bound<'_, PyDict>, key: &str, default: bool) -> PyResult<bool> {
@@ -140,7 +141,11 @@ fn boolean(kw: &Bound<'_, PyDict>, key: &str, default: bool) -> PyResult<bool> {
 fn steps(kw: &Bound<'_, PyDict>, key: &str, default: Option<u64>) -> PyResult<Option<u64>> {
     match get(kw, key)? {
         None => Ok(default),
-        Some(v) if v.is_instance_of::<PyInt>() && !v.is_instance_of::<PyBool>() => {
+        Some(v)
+            if (v.is_instance_of::<PyInt>() || v.hasattr("__index__")?)
+                && !v.is_instance_of::<PyBool>()
+                && type_name(&v) != "bool_" =>
+        {
             let n: i128 = v.extract()?;
             if n < 1 || n > u64::MAX as i128 {
                 return Err(PyValueError::new_err(format!("{key} must be a whole number >= 1, got {n}")));
