@@ -76,6 +76,7 @@ pub fn fly(args: FlyArgs) -> Result<()> {
         model: model_path(args.model),
         protocol: args.protocol,
         steps: args.steps,
+        start_pose: None,
     };
     let command_line: Vec<String> = std::env::args().collect();
     let render_opts = match &args.render {

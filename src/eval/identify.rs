@@ -190,9 +190,20 @@ pub fn figures(samples: &[Sample]) -> FlightFigures {
 
 /// Flies `controller` on the coil (q = 1, calm, paper protocol) and returns
 /// its samples and whether it completed.
-pub fn fly_samples(model: &Path, controller: ControllerKind, seed: u64) -> Result<(Vec<Sample>, bool), IdentifyError> {
-    let opts =
-        FlyOptions { controller, seed, model: model.to_path_buf(), protocol: Protocol::Paper, ..FlyOptions::default() };
+pub fn fly_samples(
+    model: &Path,
+    controller: ControllerKind,
+    seed: u64,
+    start_pose: Option<([f64; 3], f64)>,
+) -> Result<(Vec<Sample>, bool), IdentifyError> {
+    let opts = FlyOptions {
+        controller,
+        seed,
+        model: model.to_path_buf(),
+        protocol: Protocol::Paper,
+        start_pose,
+        ..FlyOptions::default()
+    };
     let mut samples = Vec::new();
     let report = fly(&opts, &mut |step| {
         let info = &step.result.info;
@@ -255,8 +266,15 @@ pub fn identify(model: &Path, logs_dir: &Path, seed: u64) -> Result<IdentifyRepo
     for (name, file, kind) in
         [("hinf", "Hinf1_W0_B1.csv", ControllerKind::Hinf), ("pid", "PID1_W0_B1.csv", ControllerKind::Pid)]
     {
-        let logged = figures(&read_gazebo_csv(&logs_dir.join(file))?);
-        let (samples, completed) = fly_samples(model, kind, seed)?;
+        let logged_samples = read_gazebo_csv(&logs_dir.join(file))?;
+        let logged = figures(&logged_samples);
+        // The original test did not reset the blimp between runs: each log
+        // starts where the previous run ended (110 m, 76.9 m). Start there,
+        // heading along the logged track's first second, so that the
+        // altitude-error bins hold the same part of the flight.
+        let (p0, p1) = (logged_samples[0].position_m, logged_samples[10].position_m);
+        let start = (p0, (p1[1] - p0[1]).atan2(p1[0] - p0[0]));
+        let (samples, completed) = fly_samples(model, kind, seed, Some(start))?;
         let sim = figures(&samples);
         let c = &mut report.criteria;
         c.push(criterion(

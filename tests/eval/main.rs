@@ -8,5 +8,6 @@ mod common;
 mod coil;
 mod fly;
 mod identify;
+mod plants;
 mod render;
 mod sweep;

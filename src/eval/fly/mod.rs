@@ -154,6 +154,10 @@ pub fn blimp_nav_config(opts: &FlyOptions) -> BlimpNavConfig {
     }
     cfg.buoyancy = BuoyancySetting::Fixed { level: opts.buoyancy };
     cfg.buoyancy_rule = opts.buoyancy_rule();
+    if let Some((position_m, yaw_rad)) = opts.start_pose {
+        cfg.start_position_m = position_m;
+        cfg.start_yaw_rad = yaw_rad;
+    }
     cfg
 }
 

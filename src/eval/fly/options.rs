@@ -123,6 +123,11 @@ pub struct FlyOptions {
     /// Also what makes a flight long enough to kill in the log's crash test.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub steps: Option<u64>,
+    /// Blimp: start here (envelope centre, m) heading this way (rad)
+    /// instead of the task's start at rest (`identify` starts where the
+    /// logged flight started).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start_pose: Option<([f64; 3], f64)>,
 }
 
 impl Default for FlyOptions {
@@ -141,6 +146,7 @@ impl Default for FlyOptions {
             model: crate::physics::default_model_path(),
             protocol: Protocol::Paper,
             steps: None,
+            start_pose: None,
         }
     }
 }

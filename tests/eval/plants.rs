@@ -1,0 +1,117 @@
+//! Plants from the command line down: `--plant` selection, the per-plant
+//! policy lookup, the plant in the MCAP metadata and `replay --verify`
+//! re-flying the logged plant, and the identification on the gazebo plant.
+
+use crate::common::blimpsim;
+use blimpsim::eval::controllers::{ControllerKind, EnvKind};
+use blimpsim::eval::fly::{default_policy_name, fly, FlyError, FlyOptions, TrajectoryKind};
+use blimpsim::eval::logged::{fly_logged, rerun, Keep};
+use blimpsim::log::replay::{self, Verification};
+use blimpsim::log::read_log;
+use blimpsim::physics::plant::PlantSpec;
+
+fn gazebo_flight(controller: ControllerKind, seed: u64) -> FlyOptions {
+    FlyOptions {
+        controller,
+        seed,
+        trajectory: TrajectoryKind::Random,
+        steps: Some(600),
+        model: PlantSpec::Gazebo.model_path(),
+        ..FlyOptions::default()
+    }
+}
+
+#[test]
+fn fly_reports_the_plant_and_its_net_lift() {
+    let out = blimpsim().args(["fly", "--plant", "gazebo", "--controller", "hinf", "--json"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["plant"], "gazebo");
+    // The authors' b = 1: 0.16 kg heavy (their test's helium mass).
+    assert!((v["net_vertical_force_n"].as_f64().unwrap() + 1.61).abs() < 0.02, "{v}");
+    let out = blimpsim().args(["fly", "--controller", "hinf", "--json", "--buoyancy", "1.07"]).output().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["plant"], "physical");
+    assert!((v["net_vertical_force_n"].as_f64().unwrap() - 4.08).abs() < 0.02, "{v}");
+    let strict = blimpsim()
+        .args(["fly", "--controller", "hinf", "--json", "--buoyancy", "1.07", "--protocol", "strict"])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&strict.stdout).unwrap();
+    assert!((v["net_vertical_force_n"].as_f64().unwrap() - 0.07 * 110.815).abs() < 0.02, "{v}");
+}
+
+#[test]
+fn a_bad_plant_is_a_usage_error_naming_the_choices() {
+    let out = blimpsim().args(["fly", "--plant", "gazeb"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("unknown plant 'gazeb'") && err.contains("physical, gazebo"), "{err}");
+    let out = blimpsim().args(["physics-check", "--plant", "/nonexistent/blimp.xml"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/blimp.xml"));
+}
+
+/// The bundled agents are looked up per plant; a plant with none is an
+/// error that names the plant and the missing folder, not another plant's
+/// agent flown silently.
+#[test]
+fn policies_are_looked_up_per_plant() {
+    assert_eq!(default_policy_name(EnvKind::Blimp, ControllerKind::HinfPpo, "physical"), "physical-blimp-hinf-ppo");
+    assert_eq!(default_policy_name(EnvKind::Blimp, ControllerKind::None, "gazebo"), "gazebo-blimp-ppo");
+    assert_eq!(default_policy_name(EnvKind::Turtle, ControllerKind::PidPpo, "physical"), "turtle-pid-ppo");
+    let physical = FlyOptions { steps: Some(50), trajectory: TrajectoryKind::Random, ..FlyOptions::default() };
+    assert!(fly(&physical, &mut |_| {}).is_ok());
+    let gazebo = gazebo_flight(ControllerKind::HinfPpo, 0);
+    if !blimpsim::rl::default_policy_dir("gazebo-blimp-hinf-ppo").is_dir() {
+        match fly(&gazebo, &mut |_| {}) {
+            Err(e @ FlyError::NoBundledPolicy { .. }) => {
+                let m = e.to_string();
+                assert!(m.contains("plant 'gazebo'") && m.contains("gazebo-blimp-hinf-ppo"), "{m}");
+            }
+            other => panic!("expected NoBundledPolicy, got {other:?}"),
+        }
+    }
+}
+
+/// The log names its plant, and `replay --verify` re-flies that plant: a
+/// gazebo log re-flown on the physical model would differ at once.
+#[test]
+fn the_plant_round_trips_through_the_log() {
+    let path = crate::common::tmp_in("blimpsim-eval-plants", "gazebo.mcap");
+    let opts = gazebo_flight(ControllerKind::Pid, 3);
+    let (_, kept) = fly_logged(&opts, vec!["test".into()], Some(&path), Keep::InMemory).unwrap();
+    let log = read_log(&path).unwrap();
+    assert_eq!(log, kept);
+    assert_eq!(log.metadata.plant.as_deref(), Some("gazebo"));
+    let rerun_fn = |m: &blimpsim::log::RunMetadata| rerun(m).map_err(Into::into);
+    let r = replay::run(&path, None, true, Some(&rerun_fn)).unwrap();
+    assert!(matches!(r.verification, Some(Verification::Identical { .. })), "{r}");
+    let mut on_physical = log.metadata.clone();
+    on_physical.config["model"] = serde_json::json!(PlantSpec::Physical.model_path());
+    let again = rerun(&on_physical).unwrap();
+    assert!(blimpsim::log::first_difference(&log, &again).is_some(), "the plant changes the flight");
+}
+
+/// What `identify --plant gazebo` meets today (README, "Two plants"):
+/// the speeds, T, the steep descent and the PID's elevator-only descent.
+#[test]
+fn gazebo_identification_meets_what_the_readme_reports() {
+    let r = blimpsim::eval::identify::identify(
+        &PlantSpec::Gazebo.model_path(),
+        &blimpsim::eval::identify::default_logs_dir(),
+        0,
+    )
+    .unwrap();
+    assert_eq!(r.completed, vec![("hinf".to_string(), true), ("pid".to_string(), true)], "{r}");
+    let met = |ctrl: &str, fig: &str| r.criteria.iter().any(|c| c.controller == ctrl && c.figure == fig && c.pass);
+    for (ctrl, fig) in [
+        ("hinf", "mean ground speed, m/s"),
+        ("hinf", "T (steps from the 5th hit)"),
+        ("hinf", "climb rate at altitude error [-inf, -12) m, m/s"),
+        ("pid", "climb rate at altitude error [-inf, -12) m, m/s"),
+        ("pid", "climb rate at altitude error [4, inf) m, m/s"),
+    ] {
+        assert!(met(ctrl, fig), "{ctrl}: {fig} not met\n{r}");
+    }
+}
