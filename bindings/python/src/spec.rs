@@ -386,7 +386,8 @@ impl Spec {
             seed,
             model: if blimp { self.model.clone() } else { blimpsim::physics::default_model_path() },
             protocol: self.protocol,
-            steps: None,
+            // The rest as `fly` defaults them (steps, start pose, ...).
+            ..FlyOptions::default()
         }
     }
 
