@@ -66,6 +66,15 @@ def test_python_log_passes_replay_verify(cli, tmp_path, plant):
     assert f"{steps} steps" in out.stdout
 
 
+def test_python_turtle_test_log_passes_replay_verify(cli, tmp_path):
+    path = tmp_path / "turtle.mcap"
+    env = gym.make("blimpsim/Turtle-v0", controller="pid", q=1.0, episode="test", log_path=path)
+    fly_python(env, 5)
+    env.close()
+    out = run_cli(cli, "replay", str(path), "--verify")
+    assert "verify: OK" in out.stdout, out.stdout + out.stderr
+
+
 def test_each_episode_gets_its_own_log_and_a_python_agent_log_is_read_back(cli, tmp_path):
     path = tmp_path / "flight.mcap"
     env = gym.make("blimpsim/BlimpCoil-v0", controller="hinf", q=0.5, log_path=path).unwrapped
