@@ -62,6 +62,9 @@ fn io<'a>(what: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> 
 #[derive(Debug, Clone, Serialize)]
 pub struct TrainingSummary {
     pub env: String,
+    /// Blimp: the plant trained on (what its model declares).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plant: Option<String>,
     pub base: String,
     pub q_dist: String,
     pub steps_total: u64,
@@ -279,8 +282,15 @@ pub fn train(
     crate::rl::policy::save_policy(&ppo, &opts.out)?;
     plot_curve(&opts.out.join("curve.png"), &ppo.metrics, &format!("{} / {} / q ~ {}", opts.env, base, opts.q_dist))?;
     let last = ppo.metrics.last();
+    let plant = match opts.env {
+        EnvKind::Blimp => Some(crate::physics::terms::plant_name(
+            &Model::from_xml_path(&opts.model)?,
+        )),
+        EnvKind::Turtle => None,
+    };
     let summary = TrainingSummary {
         env: opts.env.as_str().into(),
+        plant,
         base: base.into(),
         q_dist: opts.q_dist.to_string(),
         steps_total: ppo.epochs_done as u64 * per_epoch,

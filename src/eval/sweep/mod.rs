@@ -221,7 +221,7 @@ pub fn training_specs(sweep: &Sweep) -> Vec<(usize, TrainingSpec)> {
         .enumerate()
         .filter_map(|(i, c)| {
             let name = c.train.as_ref()?;
-            Some((i, TrainingSpec::new(sweep.env, c.kind, name, &sweep.training[name])))
+            Some((i, TrainingSpec::new(sweep.env, c.kind, name, &sweep.training[name]).on_plant(&sweep.model)))
         })
         .collect()
 }

@@ -69,6 +69,10 @@ pub struct TrainingSpec {
     pub seed: u64,
     pub total_steps: Option<u64>,
     pub ppo: toml::Table,
+    /// The plant trained on; None (and left out of the hash, so caches of
+    /// physical-plant policies stay valid) for the physical plant.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plant: Option<crate::physics::plant::PlantSpec>,
 }
 
 /// 2: the blimp trains in cyclic episodes by default; wind, random
@@ -88,7 +92,18 @@ impl TrainingSpec {
             seed: v.seed,
             total_steps: v.total_steps,
             ppo: v.ppo.clone(),
+            plant: None,
         }
+    }
+
+    /// The same spec on `model`'s plant (the sweep's).
+    pub fn on_plant(mut self, model: &Path) -> Self {
+        use crate::physics::plant::PlantSpec;
+        self.plant = match PlantSpec::from_model_path(model) {
+            PlantSpec::Physical => None,
+            other => Some(other),
+        };
+        self
     }
 
     /// The cache key: SHA-256 (first 16 hex digits) of the canonical JSON
@@ -144,7 +159,7 @@ pub fn train_policy(spec: &TrainingSpec, out_dir: &Path) -> Result<(), String> {
         config: Some(config),
         out: out_dir.to_path_buf(),
         resume: false,
-        model: crate::physics::default_model_path(),
+        model: spec.plant.clone().unwrap_or_default().model_path(),
     };
     crate::eval::train::train(&opts, |_, _, _| {}).map(|_| ()).map_err(|e| format!("{e:#}"))
 }
