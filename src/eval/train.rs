@@ -283,9 +283,7 @@ pub fn train(
     plot_curve(&opts.out.join("curve.png"), &ppo.metrics, &format!("{} / {} / q ~ {}", opts.env, base, opts.q_dist))?;
     let last = ppo.metrics.last();
     let plant = match opts.env {
-        EnvKind::Blimp => Some(crate::physics::terms::plant_name(
-            &Model::from_xml_path(&opts.model)?,
-        )),
+        EnvKind::Blimp => Some(crate::physics::terms::plant_name(&Model::from_xml_path(&opts.model)?)),
         EnvKind::Turtle => None,
     };
     let summary = TrainingSummary {

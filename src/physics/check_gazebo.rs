@@ -73,8 +73,7 @@ fn hull_normal_force(model: &Arc<Model>) -> Result<Scenario, PhysicsError> {
     let (a, v) = (deg(10.0), 3.0);
     b.plugin_force_at_velocity([v * a.cos(), 0.0, -v * a.sin()], [0.0; 3])?;
     let forces = b.liftdrag_forces();
-    let normal: f64 =
-        forces.iter().filter(|(n, _)| n.starts_with("hull_lift")).map(|(_, f)| f.force_n[2]).sum::<f64>();
+    let normal: f64 = forces.iter().filter(|(n, _)| n.starts_with("hull_lift")).map(|(_, f)| f.force_n[2]).sum::<f64>();
     let q = 0.5 * rho_alt(HULL_Z_M) * v * v;
     let stall = deg(22.0);
     let cla = 1.2 / stall;

@@ -32,9 +32,12 @@ impl LiftDragCoefficients {
     /// cw2, radial]`.
     pub fn from_numeric(v: &[f64]) -> Result<Self, String> {
         if v.len() != 9 {
-            return Err(format!("needs 9 values (area, alpha_stall_deg, cl0, cl1, cl2, cw0, cw1, cw2, radial), has {}", v.len()));
+            return Err(format!(
+                "needs 9 values (area, alpha_stall_deg, cl0, cl1, cl2, cw0, cw1, cw2, radial), has {}",
+                v.len()
+            ));
         }
-        if !(v[0] > 0.0) {
+        if v[0].is_nan() || v[0] <= 0.0 {
             return Err(format!("area must be > 0, is {}", v[0]));
         }
         if !(v[1] > 0.0 && v[1] < 90.0) {
@@ -60,7 +63,12 @@ impl LiftDragCoefficients {
     fn slopes(&self) -> (f64, f64, f64, f64) {
         let a = self.alpha_stall_rad;
         let post = FRAC_PI_2 - a;
-        ((self.cl1 - self.cl0) / a, (self.cl2 - self.cl1) / post, (self.cw1 - self.cw0) / a, (self.cw2 - self.cw1) / post)
+        (
+            (self.cl1 - self.cl0) / a,
+            (self.cl2 - self.cl1) / post,
+            (self.cw1 - self.cw0) / a,
+            (self.cw2 - self.cw1) / post,
+        )
     }
 
     /// (cl, cd) at angle of attack `alpha` (in +-90 deg) before the sweep
@@ -72,7 +80,10 @@ impl LiftDragCoefficients {
         let (cl, cd) = if alpha > s {
             ((self.cl0 + cla * s + cla_stall * (alpha - s)).max(0.0), self.cw0 + cda * s + cda_stall * (alpha - s))
         } else if alpha < -s {
-            ((-(self.cl0 + cla * s) + cla_stall * (alpha + s)).min(0.0), -(self.cw0 + cda * s) + cda_stall * (alpha + s))
+            (
+                (-(self.cl0 + cla * s) + cla_stall * (alpha + s)).min(0.0),
+                -(self.cw0 + cda * s) + cda_stall * (alpha + s),
+            )
         } else {
             (self.cl0 + cla * alpha, self.cw0 + cda * alpha)
         };
@@ -146,7 +157,12 @@ pub fn liftdrag_force(
     if c.radial && dot(cross(f, vel_i), cross(f, vel_i)).sqrt() < 1e-6 {
         let q = 0.5 * rho_alt * speed * speed;
         let k = -c.cw0.abs() * q * c.area_m2;
-        return LiftDragForce { force_n: [k * vel_i[0], k * vel_i[1], k * vel_i[2]], alpha_rad: 0.0, sin_sweep: 0.0, q_pa: q };
+        return LiftDragForce {
+            force_n: [k * vel_i[0], k * vel_i[1], k * vel_i[2]],
+            alpha_rad: 0.0,
+            sin_sweep: 0.0,
+            q_pa: q,
+        };
     }
     let up = if c.radial { normalize(cross(f, cross(f, vel_i))) } else { upward };
     let span = normalize(cross(f, up));
@@ -193,7 +209,8 @@ pub fn dynamicvolume_lift_n(model_z_m: f64, helium_kg: f64, reference_altitude_m
     let hgp = EARTH_RADIUS_M * h / (EARTH_RADIUS_M + h);
     let t = T0_K - LAPSE_K_PER_M * hgp;
     let volume = K_HE * t / PRESSURE_PA;
-    let rho = RHO0_KG_M3 * (t / (t + LAPSE_K_PER_M * hgp)).powf(1.0 + G_MPS2 * MOLAR_MASS_AIR / GAS_CONSTANT * LAPSE_K_PER_M);
+    let rho =
+        RHO0_KG_M3 * (t / (t + LAPSE_K_PER_M * hgp)).powf(1.0 + G_MPS2 * MOLAR_MASS_AIR / GAS_CONSTANT * LAPSE_K_PER_M);
     (rho - helium_kg / volume) * volume * G_MPS2
 }
 
@@ -219,7 +236,8 @@ pub mod authors_test {
 /// -7.30 / -1.61 / +4.07 N at 0.93 / 1.00 / 1.07.
 pub fn authors_test_net_force_n(b: f64) -> f64 {
     use authors_test::*;
-    dynamicvolume_lift_n(MODEL_Z_M, helium_mass_kg(HELIUM_MASS_KG, b), REFERENCE_ALTITUDE_M) - VEHICLE_MASS_KG * WORLD_G_MPS2
+    dynamicvolume_lift_n(MODEL_Z_M, helium_mass_kg(HELIUM_MASS_KG, b), REFERENCE_ALTITUDE_M)
+        - VEHICLE_MASS_KG * WORLD_G_MPS2
 }
 
 /// That net force as a fraction of the authors' vehicle's weight (what the
@@ -278,8 +296,8 @@ mod tests {
             for c in [hull_front(), hull_aft()] {
                 let r = liftdrag_force(&c, RHO, v, x, [0.0; 3], z);
                 assert!((r.alpha_rad - a).abs() < 1e-9 && r.sin_sweep.abs() < 1e-12);
-                for i in 0..3 {
-                    f[i] += r.force_n[i];
+                for (fi, ri) in f.iter_mut().zip(r.force_n) {
+                    *fi += ri;
                 }
             }
             assert!((f[2] - normal).abs() < 0.01, "{deg}: normal {}", f[2]);
@@ -342,7 +360,11 @@ mod tests {
     #[test]
     fn bad_coefficients_are_named() {
         assert!(LiftDragCoefficients::from_numeric(&[1.0; 8]).unwrap_err().contains("9 values"));
-        assert!(LiftDragCoefficients::from_numeric(&[0.0, 22.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]).unwrap_err().contains("area"));
-        assert!(LiftDragCoefficients::from_numeric(&[1.0, 22.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.5]).unwrap_err().contains("radial"));
+        assert!(LiftDragCoefficients::from_numeric(&[0.0, 22.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+            .unwrap_err()
+            .contains("area"));
+        assert!(LiftDragCoefficients::from_numeric(&[1.0, 22.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.5])
+            .unwrap_err()
+            .contains("radial"));
     }
 }

@@ -5,8 +5,8 @@
 use super::actuators::{ActuatorParams, SpeedLaw, FLAP_NAMES};
 use super::aero::LiftDrag;
 use super::gazebo::LiftDragCoefficients;
-use super::terms::{plant_name, AeroForm, BuoyancyForm, MotorForm, PlantTerms, WindForm};
 use super::table::Table;
+use super::terms::{plant_name, AeroForm, BuoyancyForm, MotorForm, PlantTerms, WindForm};
 use super::PhysicsError;
 use crate::mujoco::{Model, ObjType};
 

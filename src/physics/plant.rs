@@ -8,19 +8,14 @@
 use std::path::{Path, PathBuf};
 
 /// A plant as the user names it.
-#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PlantSpec {
+    #[default]
     Physical,
     Gazebo,
     /// Any MJCF model file.
     Path(PathBuf),
-}
-
-impl Default for PlantSpec {
-    fn default() -> Self {
-        PlantSpec::Physical
-    }
 }
 
 /// The bundled plants: name, model file under models/, one line for help.

@@ -6,8 +6,8 @@ use crate::common::blimpsim;
 use blimpsim::eval::controllers::{ControllerKind, EnvKind};
 use blimpsim::eval::fly::{default_policy_name, fly, FlyError, FlyOptions, TrajectoryKind};
 use blimpsim::eval::logged::{fly_logged, rerun, Keep};
-use blimpsim::log::replay::{self, Verification};
 use blimpsim::log::read_log;
+use blimpsim::log::replay::{self, Verification};
 use blimpsim::physics::plant::PlantSpec;
 
 fn gazebo_flight(controller: ControllerKind, seed: u64) -> FlyOptions {

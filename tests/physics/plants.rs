@@ -93,7 +93,9 @@ fn buoyancy_rules_on_both_plants() {
         assert!((frac - gazebo::authors_test_net_fraction(b)).abs() < 1e-4, "physical {b}: {frac}");
         assert!((frac - net / (11.2795 * 9.8)).abs() < 2e-4);
         let strict = blimp(PlantSpec::Physical, b, BuoyancyRule::LiftRatio);
-        assert!((strict.lift_n() / blimp(PlantSpec::Physical, 1.0, BuoyancyRule::LiftRatio).lift_n() - b).abs() < 1e-12);
+        assert!(
+            (strict.lift_n() / blimp(PlantSpec::Physical, 1.0, BuoyancyRule::LiftRatio).lift_n() - b).abs() < 1e-12
+        );
         let gs = blimp(PlantSpec::Gazebo, b, BuoyancyRule::LiftRatio);
         assert!((gs.lift_n() / gs.weight_n() - b).abs() < 1e-12);
     }

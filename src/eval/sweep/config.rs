@@ -258,7 +258,9 @@ impl Sweep {
         if let Some(p) = plant {
             file.model = None;
             file.plant = Some(match p {
-                PlantSpec::Path(path) => std::path::absolute(path).unwrap_or_else(|_| path.clone()).display().to_string(),
+                PlantSpec::Path(path) => {
+                    std::path::absolute(path).unwrap_or_else(|_| path.clone()).display().to_string()
+                }
                 named => named.label(),
             });
         }

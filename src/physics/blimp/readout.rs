@@ -6,8 +6,8 @@ use crate::mujoco::{Data, Model};
 use crate::physics::actuators::ActuatorState;
 use crate::physics::added_mass::{sub, AddedMassTerms};
 use crate::physics::frames::BodyToWorld;
-use crate::physics::lamb::AddedMass;
 use crate::physics::gazebo;
+use crate::physics::lamb::AddedMass;
 use crate::physics::params::{BlimpParams, BuoyancyParams};
 use crate::physics::BuoyancyRule;
 use std::sync::Arc;
@@ -77,7 +77,10 @@ impl Blimp {
                 lift_n * (1.0 + gazebo::authors_test_net_fraction(b))
             }
             (BuoyancyParams::GazeboDynamicvolume { .. }, BuoyancyRule::LiftRatio) => b * self.weight_n(),
-            (BuoyancyParams::GazeboDynamicvolume { helium_mass_kg, reference_altitude_m }, BuoyancyRule::AuthorsTest) => {
+            (
+                BuoyancyParams::GazeboDynamicvolume { helium_mass_kg, reference_altitude_m },
+                BuoyancyRule::AuthorsTest,
+            ) => {
                 let z = match self.ids.base_link_site {
                     Some(s) => self.data.site_xpos(s)[2],
                     None => self.data.qpos()[2],
