@@ -37,7 +37,7 @@ impl LiftDragCoefficients {
                 v.len()
             ));
         }
-        if !(v[0] > 0.0) {
+        if v[0].is_nan() || v[0] <= 0.0 {
             return Err(format!("area must be > 0, is {}", v[0]));
         }
         if !(v[1] > 0.0 && v[1] < 90.0) {
@@ -296,8 +296,8 @@ mod tests {
             for c in [hull_front(), hull_aft()] {
                 let r = liftdrag_force(&c, RHO, v, x, [0.0; 3], z);
                 assert!((r.alpha_rad - a).abs() < 1e-9 && r.sin_sweep.abs() < 1e-12);
-                for i in 0..3 {
-                    f[i] += r.force_n[i];
+                for (fi, ri) in f.iter_mut().zip(r.force_n) {
+                    *fi += ri;
                 }
             }
             assert!((f[2] - normal).abs() < 0.01, "{deg}: normal {}", f[2]);
