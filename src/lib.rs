@@ -14,3 +14,4 @@ pub mod mujoco;
 pub mod physics;
 pub mod render;
 pub mod rl;
+pub mod text;

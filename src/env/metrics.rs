@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 /// Which control steps T, L and E measure: from the step of the
 /// `from_hit`-th waypoint hit (or goal reached) on, that step included;
 /// `from_hit = 0` measures every step. With fewer hits the window is empty
-/// (T = 0, and L and E are undefined).
+/// (T = 0, and L and E have no value: see [`RunMetrics::measured_l_m`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct MeasuredWindow {
     pub from_hit: usize,
@@ -113,6 +113,45 @@ impl RunMetrics {
     /// No step was measured (fewer hits than the window starts at).
     pub fn is_empty(&self) -> bool {
         self.t_steps == 0
+    }
+
+    /// L, or None when the window is empty (a mean over no steps has no value).
+    pub fn measured_l_m(&self) -> Option<f64> {
+        (!self.is_empty()).then_some(self.l_m)
+    }
+
+    /// E, or None when the window is empty.
+    pub fn measured_energy(&self) -> Option<f64> {
+        (!self.is_empty()).then_some(self.energy)
+    }
+}
+
+/// How a test run ended, as its terminal event says: the task's success
+/// (coil: 19 hits in time; turtle test: every goal reached), a failure
+/// (time limit, ground, divergence, goals missed), or neither.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RunEnd {
+    Success,
+    Failure(String),
+    /// The run stopped at its step limit without either: random waypoints
+    /// have no completion criterion.
+    StepLimit,
+}
+
+/// The one outcome rule of a test run, shared by `fly`, `replay` and the
+/// sweeps: the terminal event decides; without one (random waypoints at
+/// their step limit) the run succeeds when its measured window was reached
+/// and fails otherwise, so a success always has T, L and E. Ok is success,
+/// Err the failure's reason.
+pub fn run_outcome(end: &RunEnd, window: MeasuredWindow, hits: usize, metrics: &RunMetrics) -> Result<(), String> {
+    match end {
+        RunEnd::Success => Ok(()),
+        RunEnd::Failure(reason) => Err(reason.clone()),
+        RunEnd::StepLimit if !metrics.is_empty() => Ok(()),
+        RunEnd::StepLimit => Err(format!(
+            "{hits} hits at the step limit, fewer than the {} the measured window starts at: nothing measured",
+            window.from_hit
+        )),
     }
 }
 

@@ -68,28 +68,29 @@ pub enum QSpecError {
 impl QDistribution {
     /// Validated constructor for a constant.
     pub fn constant(q: f64) -> Result<Self, QSpecError> {
-        Self::validate(Self::Const(q), &format!("const:{q}"))
+        Self::validate(Self::Const(q), &format!("const:{}", crate::text::number(q)))
     }
 
     fn validate(d: Self, spec: &str) -> Result<Self, QSpecError> {
         let bad = |reason: String| QSpecError::OutOfRange { spec: spec.to_string(), reason };
+        let n = crate::text::number;
         match d {
             QDistribution::Const(q) => {
                 if !(0.0..=1.0).contains(&q) {
-                    return Err(bad(format!("Q = {q} is outside [0, 1]")));
+                    return Err(bad(format!("Q = {} is outside [0, 1]", n(q))));
                 }
             }
             QDistribution::Uniform { low, high } => {
                 if !(0.0..=1.0).contains(&low) || !(0.0..=1.0).contains(&high) {
-                    return Err(bad(format!("bounds {low}, {high} must lie in [0, 1]")));
+                    return Err(bad(format!("bounds {}, {} must lie in [0, 1]", n(low), n(high))));
                 }
                 if low > high {
-                    return Err(bad(format!("lower bound {low} exceeds upper bound {high}")));
+                    return Err(bad(format!("lower bound {} exceeds upper bound {}", n(low), n(high))));
                 }
             }
             QDistribution::Beta { alpha, beta } => {
                 if !(alpha > 0.0 && beta > 0.0) {
-                    return Err(bad(format!("beta parameters must be positive, got {alpha}, {beta}")));
+                    return Err(bad(format!("beta parameters must be positive, got {}, {}", n(alpha), n(beta))));
                 }
             }
         }

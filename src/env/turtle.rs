@@ -428,6 +428,11 @@ impl TurtleTestAccumulator {
         }
     }
 
+    /// T, L, E of the episode so far.
+    pub fn metrics(&self) -> super::metrics::RunMetrics {
+        self.metrics.metrics()
+    }
+
     pub fn summary(&self) -> TurtleTestSummary {
         let m = self.metrics.metrics();
         let mean = |i: usize| m.mean_abs_command.get(i).copied().unwrap_or(0.0);

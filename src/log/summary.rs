@@ -6,12 +6,15 @@
 pub use super::csv::{write_csv, write_csv_to};
 pub use super::diff::{first_difference, prefix};
 use super::types::{Damage, EnvKind, EventKind, Integrity, RunLog, StepRecord};
-use crate::env::metrics::{MeasuredWindow, WindowedMetrics};
+use crate::env::metrics::{run_outcome, MeasuredWindow, RunEnd, WindowedMetrics};
+use crate::text::value as fmt_value;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt;
 
-/// How a run ended, as far as the log says.
+/// How a run ended, as far as the log says: `fly`'s outcome
+/// ([`run_outcome`], the one rule), or unknown when the log was cut before
+/// the run's end.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Outcome {
@@ -21,8 +24,9 @@ pub enum Outcome {
     },
     /// The log is truncated and holds no success or failure event.
     Truncated,
-    /// The log is complete but holds no success or failure event.
-    Unfinished,
+    /// The log is damaged and what survived holds no success or failure
+    /// event (it may have been in a skipped chunk).
+    Damaged,
 }
 
 impl fmt::Display for Outcome {
@@ -31,7 +35,7 @@ impl fmt::Display for Outcome {
             Outcome::Success => f.write_str("success"),
             Outcome::Failure { reason } => write!(f, "failure ({reason})"),
             Outcome::Truncated => f.write_str("unknown (log truncated)"),
-            Outcome::Unfinished => f.write_str("unfinished (no success or failure event)"),
+            Outcome::Damaged => f.write_str("unknown (log damaged)"),
         }
     }
 }
@@ -77,10 +81,6 @@ impl ReplaySummary {
 
 impl fmt::Display for ReplaySummary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let opt = |v: Option<f64>, digits: usize| match v {
-            Some(x) => format!("{x:.digits$}"),
-            None => "n/a".to_string(),
-        };
         let rows: [(&str, String); 12] = [
             ("env", self.env.to_string()),
             ("controller", self.controller.clone()),
@@ -93,11 +93,15 @@ impl fmt::Display for ReplaySummary {
             (
                 "L (mean distance) [m]",
                 match self.mean_distance_m {
-                    Some(_) => opt(self.mean_distance_m, 3),
-                    None => format!("n/a (fewer than {} hits)", MeasuredWindow::for_env(self.env).from_hit),
+                    Some(_) => fmt_value(self.mean_distance_m, 3),
+                    None => format!(
+                        "{} (fewer than {} hits)",
+                        fmt_value(None, 0),
+                        MeasuredWindow::for_env(self.env).from_hit
+                    ),
                 },
             ),
-            ("E (energy penalty)", opt(self.energy, 4)),
+            ("E (energy penalty)", fmt_value(self.energy, 4)),
             ("hits", self.hits.to_string()),
             ("outcome", self.outcome.to_string()),
         ];
@@ -137,8 +141,7 @@ pub fn paper_energy(env: EnvKind, steps: &[StepRecord]) -> Option<f64> {
     for s in steps {
         w.add(s.distance_to_waypoint_m, &s.mixed, false);
     }
-    let m = w.metrics();
-    (!m.is_empty()).then_some(m.energy)
+    w.metrics().measured_energy()
 }
 
 /// The run summary recomputed from a log: T, L and E through
@@ -147,25 +150,35 @@ pub fn paper_energy(env: EnvKind, steps: &[StepRecord]) -> Option<f64> {
 pub fn summarize(log: &RunLog) -> ReplaySummary {
     let mut hit_steps: BTreeMap<u64, usize> = BTreeMap::new();
     let mut hits = 0u64;
-    let mut outcome: Option<Outcome> = None;
+    let mut end = RunEnd::StepLimit;
     for e in &log.events {
         match &e.kind {
             EventKind::WaypointHit { .. } | EventKind::GoalReached { .. } => {
                 hits += 1;
                 *hit_steps.entry(e.step).or_default() += 1;
             }
-            EventKind::Success => outcome = Some(Outcome::Success),
-            EventKind::Failure { reason } => outcome = Some(Outcome::Failure { reason: reason.clone() }),
+            EventKind::Success => end = RunEnd::Success,
+            EventKind::Failure { reason } => end = RunEnd::Failure(reason.clone()),
             _ => {}
         }
     }
     let m = &log.metadata;
-    let mut window = WindowedMetrics::for_env(m.env);
+    let measured_window = MeasuredWindow::for_env(m.env);
+    let mut window = WindowedMetrics::new(m.env, measured_window);
     for s in &log.steps {
         window.add(s.distance_to_waypoint_m, &s.mixed, hit_steps.contains_key(&s.step));
     }
     let metrics = window.metrics();
-    let measured = !metrics.is_empty();
+    // A complete log without a terminal event is a run that stopped at its
+    // step limit; a truncated or damaged one may have lost its end.
+    let outcome = match (&end, log.truncated, log.damage.is_damaged()) {
+        (RunEnd::StepLimit, true, _) => Outcome::Truncated,
+        (RunEnd::StepLimit, false, true) => Outcome::Damaged,
+        _ => match run_outcome(&end, measured_window, hits as usize, &metrics) {
+            Ok(()) => Outcome::Success,
+            Err(reason) => Outcome::Failure { reason },
+        },
+    };
     ReplaySummary {
         t_steps: metrics.t_steps,
         env: m.env,
@@ -175,10 +188,10 @@ pub fn summarize(log: &RunLog) -> ReplaySummary {
         trajectory: m.trajectory.clone(),
         steps: log.steps.len() as u64,
         sim_time_s: log.steps.last().map(|s| s.time_s).unwrap_or(0.0),
-        mean_distance_m: measured.then_some(metrics.l_m),
-        energy: measured.then_some(metrics.energy),
+        mean_distance_m: metrics.measured_l_m(),
+        energy: metrics.measured_energy(),
         hits,
-        outcome: outcome.unwrap_or(if log.truncated { Outcome::Truncated } else { Outcome::Unfinished }),
+        outcome,
         truncated: log.truncated,
         integrity: log.integrity(),
         damage: log.damage.is_damaged().then(|| log.damage.clone()),

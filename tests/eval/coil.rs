@@ -15,8 +15,9 @@ fn assert_completes_near(r: &FlyReport, t_steps: u64, l_m: f64, e: f64) {
     assert_eq!(r.hits, Some(19), "{r}");
     assert!(r.sim_time_s <= 1200.0, "{r}");
     assert!((r.t_steps as f64 / t_steps as f64 - 1.0).abs() < 0.05, "T {} vs {t_steps}\n{r}", r.t_steps);
-    assert!((r.l_m - l_m).abs() < 0.5, "L {} vs {l_m}\n{r}", r.l_m);
-    assert!((r.e - e).abs() < 0.01, "E {} vs {e}\n{r}", r.e);
+    let (l, en) = (r.l_m.unwrap(), r.e.unwrap());
+    assert!((l - l_m).abs() < 0.5, "L {l} vs {l_m}\n{r}");
+    assert!((en - e).abs() < 0.01, "E {en} vs {e}\n{r}");
 }
 
 #[test]

@@ -131,15 +131,101 @@ fn fly_and_replay_agree_on_t_l_e() {
         assert!(report.hits.or(report.goals).unwrap() >= 5, "{name}: {report}");
         assert!(report.t_steps > 100, "{name}: {report}");
         assert_eq!(s.t_steps, report.t_steps, "{name}: T");
-        let l = s.mean_distance_m.unwrap();
-        assert!((l - report.l_m).abs() < 1e-9, "{name}: L {l} vs {}", report.l_m);
-        let e = s.energy.unwrap();
-        assert!((e - report.e).abs() < 1e-9, "{name}: E {e} vs {}", report.e);
+        let (l, rl) = (s.mean_distance_m.unwrap(), report.l_m.unwrap());
+        assert!((l - rl).abs() < 1e-9, "{name}: L {l} vs {rl}");
+        let (e, re) = (s.energy.unwrap(), report.e.unwrap());
+        assert!((e - re).abs() < 1e-9, "{name}: E {e} vs {re}");
+        assert_eq!(
+            s.outcome.to_string(),
+            if report.success {
+                "success".into()
+            } else {
+                format!("failure ({})", report.fail_reason.clone().unwrap())
+            },
+            "{name}"
+        );
     }
     // The plain flight (no logging) gives the same report.
     let opts = FlyOptions::default();
     let (logged, _) = fly_logged(&opts, vec![], None, Keep::FileOnly).unwrap();
     assert_eq!(fly(&opts, &mut |_| {}).unwrap(), logged);
+}
+
+/// Random waypoints, seed 4: 4 hits in 2400 steps, so the window from the
+/// 5th hit measures nothing. `fly`, its text, `replay` of its log and a
+/// sweep row say the same: a failure, T 0, no L or E (null, n/a, empty).
+#[test]
+fn fewer_hits_than_the_window_needs_is_a_failure_without_l_or_e() {
+    let path = tmp("few-hits.mcap");
+    let out = blimpsim()
+        .args(["fly", "--trajectory", "random", "--seed", "4", "--json", "--log"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let hits = v["hits"].as_u64().unwrap();
+    assert!(hits < 5, "seed 4 no longer reaches fewer than 5 hits: {v}");
+    assert_eq!((v["success"].as_bool(), v["T_steps"].as_u64()), (Some(false), Some(0)), "{v}");
+    assert!(v["L_m"].is_null() && v["E"].is_null(), "{v}");
+    let reason = v["fail_reason"].as_str().unwrap().to_string();
+    assert!(reason.contains(&format!("{hits} hits")) && reason.contains("measured window"), "{reason}");
+
+    let replayed = blimpsim().args(["replay", "--json"]).arg(&path).output().unwrap();
+    assert!(replayed.status.success(), "{}", String::from_utf8_lossy(&replayed.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&replayed.stdout).unwrap();
+    let s = &r["summary"];
+    assert_eq!(s["outcome"], serde_json::json!({"kind": "failure", "reason": reason}), "{r}");
+    assert_eq!((s["t_steps"].as_u64(), s["hits"].as_u64()), (Some(0), Some(hits)));
+    assert!(s["mean_distance_m"].is_null() && s["energy"].is_null(), "{r}");
+
+    // The text tables print n/a, never a zero.
+    let text = blimpsim().args(["fly", "--trajectory", "random", "--seed", "4"]).output().unwrap();
+    let text = String::from_utf8_lossy(&text.stdout);
+    assert!(
+        text.contains("FAILED") && text.contains("L            n/a") && text.contains("E            n/a"),
+        "{text}"
+    );
+    let replay_text = blimpsim().arg("replay").arg(&path).output().unwrap();
+    let replay_text = String::from_utf8_lossy(&replay_text.stdout);
+    assert!(replay_text.contains("n/a (fewer than 5 hits)") && replay_text.contains("failure ("), "{replay_text}");
+
+    // In a sweep's results.csv: empty cells, read back as no value.
+    let report: blimpsim::eval::fly::FlyReport = serde_json::from_value(v).unwrap();
+    let row = blimpsim::eval::sweep::results::TrialRow {
+        controller: "H-infinity".into(),
+        q: 1.0,
+        wind_mps: 0.0,
+        wind_vector_mps: [0.0; 3],
+        buoyancy: 1.0,
+        trial: 0,
+        seed: 4,
+        success: report.success,
+        fail_reason: report.fail_reason.unwrap(),
+        t_steps: report.t_steps,
+        l_m: report.l_m,
+        e: report.e,
+        mean_ground_speed_mps: 1.0,
+    };
+    let line = row.to_line();
+    assert!(line.ends_with(",0,,,1\n"), "{line}");
+    assert_eq!(blimpsim::eval::sweep::results::TrialRow::parse(line.trim_end()).unwrap(), row);
+}
+
+#[test]
+fn out_of_range_numbers_are_echoed_as_typed() {
+    for (args, needle) in [
+        (&["fly", "--buoyancy", "1e308"][..], "--buoyancy must be in (0, 2], got 1e308"),
+        (&["fly", "--wind", "-1e300"], "got -1e300"),
+        (&["fly", "--q", "2e200"], "got 2e200"),
+        (&["render", "no-such.mcap", "--out", "x.png", "--fps", "1e308"], "got 1e308"),
+        (&["render", "no-such.mcap", "--out", "x.png", "--from", "-1e308"], "got -1e308"),
+    ] {
+        let out = blimpsim().args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains(needle) && err.len() < 300, "{args:?}: {err}");
+    }
 }
 
 #[test]

@@ -77,8 +77,8 @@ fn row(controller: &str, trial: usize, success: bool, t: u64, l: f64, e: f64) ->
         success,
         fail_reason: if success { String::new() } else { "timeout, with a comma".into() },
         t_steps: t,
-        l_m: l,
-        e,
+        l_m: Some(l),
+        e: Some(e),
         mean_ground_speed_mps: 1.0,
     }
 }
@@ -387,10 +387,13 @@ fn malformed_results_files_name_the_line() {
         std::fs::write(&results, l.join("\n") + "\n").unwrap();
         sweep::run(&sweep, &opts(&out, 1, None)).map(|_| ()).unwrap_err().to_string()
     };
-    let t_col = lines[0].split(',').position(|h| h == "T_steps").expect("T_steps column");
+    // Counted from the end: a fail_reason before it may hold quoted commas.
+    let header: Vec<&str> = lines[0].split(',').collect();
+    let t_from_end = header.len() - header.iter().position(|h| *h == "T_steps").expect("T_steps column");
     let e = corrupt(&|l| {
-        let mut cells: Vec<String> = l[2].split(',').map(str::to_string).collect();
-        cells[t_col] = "24x0".into();
+        let mut cells: Vec<String> = l[2].rsplitn(t_from_end + 1, ',').map(str::to_string).collect();
+        cells[t_from_end - 1] = "24x0".into();
+        cells.reverse();
         l[2] = cells.join(",");
     });
     assert!(e.contains("results.csv line 3") && e.contains("T_steps"), "{e}");
@@ -483,6 +486,16 @@ fn results_rows_round_trip_byte_for_byte() {
     let read = results::read(&p).unwrap();
     assert_eq!(read.rows.len(), 2);
     assert_eq!(read.truncated_line, None);
+
+    // A failure that measured nothing: L and E are empty cells, read back
+    // as no value; a success with an empty cell is refused.
+    let none = TrialRow { l_m: None, e: None, t_steps: 0, ..r.clone() };
+    let line = none.to_line();
+    assert!(line.ends_with(",0,,,1\n"), "{line}");
+    assert_eq!(TrialRow::parse(line.trim_end()).unwrap(), none);
+    let bad = TrialRow { success: true, ..none }.to_line();
+    let e = TrialRow::parse(bad.trim_end()).unwrap_err();
+    assert!(e.contains("L_m and E"), "{e}");
 }
 
 #[test]

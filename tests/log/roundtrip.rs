@@ -265,7 +265,10 @@ fn blimp_energy_matches_the_paper_table() {
 fn truncated_log_without_outcome_says_so() {
     let mut log = constant_log(EnvKind::Blimp, vec![0.0; 4], 5, &[]);
     log.events.clear();
-    assert_eq!(summarize(&log).outcome, Outcome::Unfinished);
+    // Complete without a success or failure event: a run stopped at its
+    // step limit, judged by its window (empty here: no hits).
+    let s = summarize(&log);
+    assert!(matches!(&s.outcome, Outcome::Failure { reason } if reason.contains("0 hits")), "{:?}", s.outcome);
     log.truncated = true;
     assert_eq!(summarize(&log).outcome, Outcome::Truncated);
     assert!(summarize(&log).to_string().contains("TRUNCATED"));

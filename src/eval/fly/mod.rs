@@ -5,7 +5,7 @@ use crate::env::api::{Env, EnvError, Event, StepResult};
 use crate::env::blimp::{
     blimp_nav_env, wind_from_speed_direction, BlimpNavConfig, BuoyancySetting, Trajectory, WindSetting,
 };
-use crate::env::metrics::WindowedMetrics;
+use crate::env::metrics::{run_outcome, MeasuredWindow, RunEnd, WindowedMetrics};
 use crate::env::mixer::{QDistribution, QMode};
 use crate::env::turtle::{turtle_env, TurtleConfig, TurtleTestAccumulator};
 use crate::env::waypoints::TrainingWaypointConfig;
@@ -172,6 +172,18 @@ impl PathFigures {
     }
 }
 
+/// The run's end from its terminal event (the last one wins; a run has at
+/// most one), [`RunEnd::StepLimit`] while there is none.
+fn note_end(end: &mut RunEnd, events: &[Event]) {
+    for e in events {
+        match e {
+            Event::Success => *end = RunEnd::Success,
+            Event::Failure { reason } => *end = RunEnd::Failure(reason.to_string()),
+            _ => {}
+        }
+    }
+}
+
 fn fly_blimp(opts: &FlyOptions, on_step: &mut dyn FnMut(&FlyStep<'_>)) -> Result<FlyReport, FlyError> {
     let model = Arc::new(Model::from_xml_path(&opts.model)?);
     let blimp = Blimp::new(model, &BlimpConfig::default())?;
@@ -179,75 +191,52 @@ fn fly_blimp(opts: &FlyOptions, on_step: &mut dyn FnMut(&FlyStep<'_>)) -> Result
     let cfg = blimp_nav_config(opts);
     let mut env = blimp_nav_env(cfg, blimp, base, QDistribution::Const(opts.q()), QMode::PerEpisode)?;
     // Random waypoints: the same window as the coil (env::metrics).
-    let mut metrics = WindowedMetrics::for_env(crate::env::EnvKind::Blimp);
+    let window = MeasuredWindow::for_env(crate::env::EnvKind::Blimp);
+    let mut metrics = WindowedMetrics::new(crate::env::EnvKind::Blimp, window);
     let mut hits = 0;
-    let mut failure = None;
+    let mut end = RunEnd::StepLimit;
     let mut sim_time_s = 0.0;
-    let mut steps = 0;
     let mut path = PathFigures::default();
     let agent = policy_agent(opts)?;
     drive(&mut env, opts.seed, agent, |e| Some(e.task().waypoints().to_vec()), &mut |step| {
         let r = step.result;
         let hit = r.info.events.iter().any(|e| matches!(e, Event::WaypointHit { .. }));
         metrics.add(r.info.distance_m, &r.info.mixed_command, hit);
-        steps += 1;
+        hits += usize::from(hit);
         sim_time_s = r.info.time_s;
         path.add(r.info.pose.position_m, r.info.velocity_world_mps);
-        for e in &r.info.events {
-            match e {
-                Event::WaypointHit { .. } => hits += 1,
-                Event::Failure { reason } => failure = Some(reason.to_string()),
-                _ => {}
-            }
-        }
+        note_end(&mut end, &r.info.events);
         on_step(step);
     })?;
-    let waypoints = env.task().waypoints().to_vec();
-    let base = FlyReport {
+    // The coil measures its own window (it stops at the run's end); random
+    // waypoints measure every step flown.
+    let (m, sim_time_s) = match env.task().coil_report() {
+        Some(coil) => (coil.metrics, coil.sim_time_s),
+        None => (metrics.metrics(), sim_time_s),
+    };
+    let outcome = run_outcome(&end, window, hits, &m);
+    Ok(FlyReport {
         env: "blimp".into(),
         controller: opts.controller.as_str().into(),
         q: opts.q(),
         wind_mps: opts.wind_mps,
         buoyancy: opts.buoyancy,
         seed: opts.seed,
-        success: false,
-        fail_reason: None,
+        success: outcome.is_ok(),
+        fail_reason: outcome.err(),
         hits: Some(hits),
         goals: None,
         goals_of: None,
-        t_steps: steps,
-        l_m: 0.0,
-        e: 0.0,
+        t_steps: m.t_steps,
+        l_m: m.measured_l_m(),
+        e: m.measured_energy(),
         sim_time_s,
         protocol: Some(opts.protocol),
         wind_mean_mps: Some(env.task().conditions().wind_mean_mps),
         mean_ground_speed_mps: Some(path.mean_ground_speed_mps()),
         altitude_min_m: Some(path.altitude_min_m),
         altitude_max_m: Some(path.altitude_max_m),
-        waypoints: Some(waypoints),
-    };
-    Ok(match env.task().coil_report() {
-        Some(coil) => FlyReport {
-            success: coil.success,
-            fail_reason: coil.fail_reason,
-            hits: Some(coil.hits),
-            t_steps: coil.metrics.t_steps,
-            l_m: coil.metrics.l_m,
-            e: coil.metrics.energy,
-            sim_time_s: coil.sim_time_s,
-            ..base
-        },
-        None => {
-            let m = metrics.metrics();
-            FlyReport {
-                success: failure.is_none(),
-                fail_reason: failure,
-                t_steps: m.t_steps,
-                l_m: m.l_m,
-                e: m.energy,
-                ..base
-            }
-        }
+        waypoints: Some(env.task().waypoints().to_vec()),
     })
 }
 
@@ -257,16 +246,19 @@ fn fly_turtle(opts: &FlyOptions, on_step: &mut dyn FnMut(&FlyStep<'_>)) -> Resul
     let goals_of = cfg.goals_per_episode.unwrap_or(0);
     let mut env = turtle_env(cfg, base, QDistribution::Const(opts.q()), QMode::PerEpisode)?;
     let mut acc = TurtleTestAccumulator::default();
+    let mut end = RunEnd::StepLimit;
     let mut sim_time_s = 0.0;
     let agent = policy_agent(opts)?;
     drive(&mut env, opts.seed, agent, |_| None, &mut |step| {
         let r = step.result;
         acc.record(&r.info);
+        note_end(&mut end, &r.info.events);
         sim_time_s = r.info.time_s;
         on_step(step);
     })?;
     let s = acc.summary();
-    let success = s.goals_reached == goals_of;
+    let m = acc.metrics();
+    let outcome = run_outcome(&end, MeasuredWindow::TURTLE, s.goals_reached, &m);
     Ok(FlyReport {
         env: "turtle".into(),
         controller: opts.controller.as_str().into(),
@@ -274,15 +266,14 @@ fn fly_turtle(opts: &FlyOptions, on_step: &mut dyn FnMut(&FlyStep<'_>)) -> Resul
         wind_mps: 0.0,
         buoyancy: 1.0,
         seed: opts.seed,
-        success,
-        fail_reason: (!success)
-            .then(|| format!("{} of {goals_of} goals not reached in time", goals_of - s.goals_reached)),
+        success: outcome.is_ok(),
+        fail_reason: outcome.err(),
         hits: None,
         goals: Some(s.goals_reached),
         goals_of: Some(goals_of),
-        t_steps: s.t_steps,
-        l_m: s.mean_distance_m,
-        e: s.energy,
+        t_steps: m.t_steps,
+        l_m: m.measured_l_m(),
+        e: m.measured_energy(),
         sim_time_s,
         protocol: None,
         wind_mean_mps: None,

@@ -3,6 +3,7 @@
 
 use crate::env::api::EnvError;
 use crate::eval::controllers::{ControllerKind, EnvKind};
+use crate::text::number;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
@@ -184,16 +185,16 @@ impl FlyOptions {
         }
         let q = self.q();
         if !(q.is_finite() && (0.0..=1.0).contains(&q)) {
-            return bad(format!("--q must be in [0, 1], got {q}"));
+            return bad(format!("--q must be in [0, 1], got {}", number(q)));
         }
         if !(self.wind_mps.is_finite() && self.wind_mps >= 0.0) {
-            return bad(format!("--wind must be a speed >= 0 m/s, got {}", self.wind_mps));
+            return bad(format!("--wind must be a speed >= 0 m/s, got {}", number(self.wind_mps)));
         }
         if !self.wind_dir_deg.is_finite() {
-            return bad(format!("--wind-dir must be finite, got {}", self.wind_dir_deg));
+            return bad(format!("--wind-dir must be finite, got {}", number(self.wind_dir_deg)));
         }
         if !(self.buoyancy.is_finite() && self.buoyancy > 0.0 && self.buoyancy <= 2.0) {
-            return bad(format!("--buoyancy must be in (0, 2], got {}", self.buoyancy));
+            return bad(format!("--buoyancy must be in (0, 2], got {}", number(self.buoyancy)));
         }
         if self.env == EnvKind::Turtle {
             if self.wind_mps != 0.0 || self.buoyancy != 1.0 {

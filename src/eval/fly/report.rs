@@ -1,6 +1,7 @@
 //! The summary of one flight, as `--json` prints it and as a table.
 
 use super::options::Protocol;
+use crate::text::value as fmt_value;
 use serde::{Deserialize, Serialize};
 
 /// The summary of one flight (`--json` prints exactly this).
@@ -24,10 +25,12 @@ pub struct FlyReport {
     pub goals_of: Option<usize>,
     #[serde(rename = "T_steps")]
     pub t_steps: u64,
+    /// L and E over the measured window; None (JSON null) when the window
+    /// is empty (fewer hits than it starts at), as `replay` reports them.
     #[serde(rename = "L_m")]
-    pub l_m: f64,
+    pub l_m: Option<f64>,
     #[serde(rename = "E")]
-    pub e: f64,
+    pub e: Option<f64>,
     pub sim_time_s: f64,
     /// Blimp: the protocol, the mean wind actually applied (drawn under the
     /// paper protocol), and figures of the flown path over the whole run.
@@ -68,8 +71,9 @@ impl std::fmt::Display for FlyReport {
             writeln!(f, "goals        {g} of {of}")?;
         }
         writeln!(f, "T            {} control steps", self.t_steps)?;
-        writeln!(f, "L            {:.2} m", self.l_m)?;
-        writeln!(f, "E            {:.4}", self.e)?;
+        let unit = if self.l_m.is_some() { " m" } else { "" };
+        writeln!(f, "L            {}{unit}", fmt_value(self.l_m, 2))?;
+        writeln!(f, "E            {}", fmt_value(self.e, 4))?;
         if let Some(v) = self.mean_ground_speed_mps {
             writeln!(f, "ground speed {v:.2} m/s (mean)")?;
         }

@@ -359,7 +359,7 @@ impl Sweep {
                 if *w < 0.0 || *w > 20.0 {
                     return Err(SweepError::config(
                         &format!("{}[{i}]", sub("wind_mps")),
-                        format!("a wind speed in [0, 20] m/s, got {w}"),
+                        format!("a wind speed in [0, 20] m/s, got {}", crate::text::number(*w)),
                     ));
                 }
             }
@@ -367,7 +367,7 @@ impl Sweep {
                 if *b <= 0.0 || *b > 2.0 {
                     return Err(SweepError::config(
                         &format!("{}[{i}]", sub("buoyancy")),
-                        format!("a buoyancy level in (0, 2], got {b}"),
+                        format!("a buoyancy level in (0, 2], got {}", crate::text::number(*b)),
                     ));
                 }
             }
@@ -492,7 +492,10 @@ pub fn cell_order(a: &Cell, b: &Cell) -> std::cmp::Ordering {
 fn check_q(qs: &[f64], key: &str) -> Result<(), SweepError> {
     for (i, q) in qs.iter().enumerate() {
         if !(0.0..=1.0).contains(q) {
-            return Err(SweepError::config(&format!("{key}[{i}]"), format!("q must be in [0, 1], got {q}")));
+            return Err(SweepError::config(
+                &format!("{key}[{i}]"),
+                format!("q must be in [0, 1], got {}", crate::text::number(*q)),
+            ));
         }
     }
     Ok(())

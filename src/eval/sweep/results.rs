@@ -22,8 +22,9 @@ pub struct TrialRow {
     pub success: bool,
     pub fail_reason: String,
     pub t_steps: u64,
-    pub l_m: f64,
-    pub e: f64,
+    /// L and E, None when nothing was measured (an empty cell in the file).
+    pub l_m: Option<f64>,
+    pub e: Option<f64>,
     pub mean_ground_speed_mps: f64,
 }
 
@@ -42,7 +43,8 @@ impl TrialRow {
 
     /// The CSV line, with its newline. f64 Display is the shortest text
     /// that parses back to the same value, so a row survives a round trip
-    /// byte for byte.
+    /// byte for byte. L and E without a value are empty cells (what CSV
+    /// readers such as pandas and R take for missing).
     pub fn to_line(&self) -> String {
         let w = self.wind_vector_mps;
         format!(
@@ -59,8 +61,8 @@ impl TrialRow {
             self.success,
             quote(&self.fail_reason),
             self.t_steps,
-            self.l_m,
-            self.e,
+            cell(self.l_m),
+            cell(self.e),
             self.mean_ground_speed_mps
         )
     }
@@ -73,6 +75,13 @@ impl TrialRow {
         let num = |i: usize, name: &str| -> Result<f64, String> {
             f[i].parse::<f64>().map_err(|_| format!("{name} '{}' is not a number", f[i]))
         };
+        let maybe = |i: usize, name: &str| -> Result<Option<f64>, String> {
+            if f[i].is_empty() {
+                Ok(None)
+            } else {
+                num(i, name).map(Some)
+            }
+        };
         let int = |i: usize, name: &str| -> Result<u64, String> {
             f[i].parse::<u64>().map_err(|_| format!("{name} '{}' is not a non-negative integer", f[i]))
         };
@@ -81,6 +90,10 @@ impl TrialRow {
             "false" => false,
             other => return Err(format!("success '{other}' is not true or false")),
         };
+        let (l_m, e) = (maybe(12, "L_m")?, maybe(13, "E")?);
+        if success && (l_m.is_none() || e.is_none()) {
+            return Err("a successful trial has L_m and E (only a failed one may leave them empty)".into());
+        }
         Ok(TrialRow {
             controller: f[0].clone(),
             q: num(1, "q")?,
@@ -92,11 +105,16 @@ impl TrialRow {
             success,
             fail_reason: f[10].clone(),
             t_steps: int(11, "T_steps")?,
-            l_m: num(12, "L_m")?,
-            e: num(13, "E")?,
+            l_m,
+            e,
             mean_ground_speed_mps: num(14, "mean_ground_speed_mps")?,
         })
     }
+}
+
+/// A figure's cell: its shortest round-trip text, empty without a value.
+fn cell(x: Option<f64>) -> String {
+    x.map(|v| v.to_string()).unwrap_or_default()
 }
 
 fn quote(s: &str) -> String {

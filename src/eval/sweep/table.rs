@@ -6,6 +6,7 @@ use super::paper;
 use super::results::{key, TrialRow};
 use crate::env::metrics::{b_scores, BScoreWeights, Trial};
 use crate::eval::controllers::EnvKind;
+use crate::text::{value as fmt, NO_VALUE};
 use std::collections::HashMap;
 use std::fmt::Write as _;
 
@@ -63,7 +64,14 @@ pub fn build(sweep: &Sweep, rows: &[TrialRow]) -> Vec<TableRow> {
                 .iter()
                 .map(|ts| {
                     ts.iter()
-                        .map(|r| Trial { success: r.success, t_steps: r.t_steps as f64, l_m: r.l_m, energy: r.e })
+                        .map(|r| Trial {
+                            success: r.success,
+                            t_steps: r.t_steps as f64,
+                            // A success always has L and E (env::metrics::run_outcome;
+                            // results::TrialRow::parse checks it).
+                            l_m: r.l_m.unwrap_or(f64::NAN),
+                            energy: r.e.unwrap_or(f64::NAN),
+                        })
                         .collect()
                 })
                 .collect();
@@ -159,10 +167,6 @@ pub fn to_csv(rows: &[TableRow]) -> String {
     s
 }
 
-fn fmt(x: Option<f64>, decimals: usize) -> String {
-    x.map(|v| format!("{v:.decimals$}")).unwrap_or_else(|| "-".into())
-}
-
 /// The markdown tables: one per comparison set; with `paper_table`, the
 /// paper's numbers beside ours ("ours / paper").
 pub fn to_markdown(sweep: &Sweep, rows: &[TableRow], expected_trials: usize, done_trials: usize) -> String {
@@ -223,12 +227,12 @@ pub fn to_markdown(sweep: &Sweep, rows: &[TableRow], expected_trials: usize, don
                     if !turtle {
                         write!(s, "{} | ", fmt(p.l_m, 2)).unwrap();
                     }
-                    let fails = p.fails.map(|f| f.to_string()).unwrap_or_else(|| "-".into());
+                    let fails = p.fails.map(|f| f.to_string()).unwrap_or_else(|| NO_VALUE.into());
                     write!(s, "{} | {:.2} | {fails} |", p.e, p.b_score).unwrap();
                 }
                 None => {
                     let n = if turtle { 4 } else { 5 };
-                    write!(s, "{}", " - |".repeat(n)).unwrap();
+                    write!(s, "{}", format!(" {NO_VALUE} |").repeat(n)).unwrap();
                 }
             }
         }
