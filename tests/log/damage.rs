@@ -347,3 +347,92 @@ fn verify_of_a_damaged_fly_log_checks_what_survived_and_names_the_rest() {
     let text = format!("{v:?}");
     assert!(text.contains(&format!("step {}, field q", last + 1)), "{text}");
 }
+
+/// A mutation inside the records between two chunks (the message indexes
+/// that follow a chunk), chunk `i` and chunk `i + 1` themselves untouched.
+fn between_chunks(orig: &Original, rng: &mut impl Rng, kind: usize) -> Option<(usize, Mutation)> {
+    let i = rng.random_range(0..orig.chunks.len() - 1);
+    let (gap_start, gap_end) = (orig.chunks[i].end, orig.chunks[i + 1].start);
+    if gap_end <= gap_start {
+        return None;
+    }
+    let at = rng.random_range(gap_start..gap_end);
+    let m = match kind % 3 {
+        0 => Mutation::Delete { at, n: rng.random_range(1..=4).min(gap_end - at) },
+        1 => Mutation::Insert { at: at.max(gap_start + 1), n: rng.random_range(1..=4) },
+        _ => Mutation::Flip { at, bit: rng.random_range(0..8) },
+    };
+    Some((i, m))
+}
+
+/// Every chunk whose own bytes are intact is read, whatever the damage
+/// between chunks: bytes deleted, inserted or flipped in the message-index
+/// records after a chunk once cost the next, intact chunk (2 of 80 such
+/// deletions of a coil log). Seeded, on a real `fly --log` coil flight and
+/// a synthetic one; `check` asserts every spared chunk comes back.
+#[test]
+fn damage_between_chunks_never_costs_an_intact_chunk() {
+    let path = tmp("fly-coil.mcap");
+    let out = Command::new(env!("CARGO_BIN_EXE_blimpsim"))
+        .args(["fly", "--controller", "hinf", "--log"])
+        .arg(&path)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let coil = Original::of_file(&path);
+    let synthetic = Original::write("between.mcap", EnvKind::Blimp, 24, 600);
+    for (name, orig, seed, cases) in [("coil", &coil, 5, 240), ("synthetic", &synthetic, 6, 120)] {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut tally = Tally::default();
+        let mut k = 0;
+        while tally.cases < cases {
+            let Some((i, m)) = between_chunks(orig, &mut rng, k) else { continue };
+            k += 1;
+            let mutated = m.apply(&orig.bytes, &mut rng);
+            check(orig, &mutated, m, None, &mut tally);
+            // The chunk right after the damage, named for the failure message.
+            let next = &orig.chunks[i + 1];
+            let log = read_log_bytes(&mutated).unwrap();
+            assert!(
+                next.steps.iter().all(|s| log.steps.iter().any(|r| r.step == *s)),
+                "{name}: {m:?} lost the intact chunk at {}: {:?}",
+                next.start,
+                log.damage
+            );
+        }
+        eprintln!("{name} between chunks ({} chunks): {tally:?}", orig.chunks.len());
+        assert_eq!(tally.cases, cases);
+        // No chunk's data was touched, so nothing may be skipped.
+        assert_eq!(tally.data_hits, 0, "{tally:?}");
+    }
+}
+
+/// The records between two chunks carry no CRC, so damage there can frame
+/// anything: here the first message-index record after chunk `i` is
+/// overwritten with a record frame of each opcode whose length runs 100
+/// bytes into the next, intact chunk (an MCAP parser accepts trailing
+/// bytes after a fixed-size record body). In a complete file and in a
+/// truncated one (no summary, no chunk index to fall back on), the read
+/// must not fail and must recover every intact chunk.
+#[test]
+fn a_record_frame_forged_between_chunks_never_costs_the_next_chunk() {
+    let orig = Original::write("forged.mcap", EnvKind::Blimp, 25, 600);
+    let i = orig.chunks.len() / 3;
+    let (gap_start, next) = (orig.chunks[i].end, &orig.chunks[i + 1]);
+    assert!(next.start > gap_start + 9, "no message index after chunk {i}");
+    let mut tally = Tally::default();
+    for op in 0x01u8..=0x0F {
+        let len = (next.start - gap_start - 9 + 100) as u64;
+        let mut bytes = orig.bytes.clone();
+        bytes[gap_start] = op;
+        bytes[gap_start + 1..gap_start + 9].copy_from_slice(&len.to_le_bytes());
+        let m = Mutation::Flip { at: gap_start, bit: 0 };
+        check(&orig, &bytes, m, None, &mut tally);
+        // Killed four chunks later: no summary to fall back on.
+        let cut = orig.chunks[i + 4].end + 5;
+        check(&orig, &bytes[..cut], m, Some(cut), &mut tally);
+    }
+    assert_eq!(tally.errors, 0, "{tally:?}");
+    assert_eq!(tally.cases, 30);
+}

@@ -22,7 +22,11 @@
 //!    searches forward byte by byte for the next chunk that passes its CRC
 //!    (or the metadata record, the data-end record, the footer), so one bad
 //!    length field cannot make it jump over intact chunks;
-//! 3. the summary section, when its CRC holds (found through the footer, or
+//! 3. after any damage or a cut, the bytes outside the chunks read are
+//!    searched for every chunk that passes its CRC: a damaged record
+//!    between chunks (none of them carries a check) can frame its way past
+//!    an intact chunk, and each intact chunk must be read;
+//! 4. the summary section, when its CRC holds (found through the footer, or
 //!    right after the data-end record when inserted or deleted bytes moved
 //!    it), supplies the channel definitions (the chunk holding them may be
 //!    the damaged one) and its chunk index: an indexed chunk the walk missed
@@ -71,6 +75,17 @@ pub fn read_log_bytes(bytes: &[u8]) -> Result<RunLog, LogError> {
 
     let mut walk = Walk::new(bytes);
     walk.run();
+    // Our writer puts every message and channel in a chunk: records at the
+    // top level of a chunked file can only be damage framed as records.
+    let chunked = walk.units.values().any(|u| matches!(u, Unit::Chunk(_) | Unit::Lost));
+    let loose = walk.units.values().filter(|u| matches!(u, Unit::Loose(_))).count();
+    if chunked && loose > 0 {
+        walk.units.retain(|_, u| !matches!(u, Unit::Loose(_)));
+        walk.other.push(format!("{loose} record(s) outside any chunk (damage framed as records) ignored"));
+    }
+    if walk.truncated || !walk.skipped.is_empty() || !walk.other.is_empty() || walk.data_crc_note.is_some() {
+        walk.rescan();
+    }
     if let Some(note) = walk.data_crc_note.take() {
         if walk.skipped.is_empty() && walk.other.is_empty() {
             walk.other.push(note);

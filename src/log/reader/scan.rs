@@ -29,6 +29,9 @@ pub(super) const OP_MAX: u8 = 0x0F;
 pub(super) const FRAME_BYTES: usize = 9;
 /// A footer record: frame plus summary start, summary offset start and CRC.
 pub(super) const FOOTER_BYTES: usize = FRAME_BYTES + 20;
+/// Most bytes a footer may be followed by: the 8-byte end magic, and damage
+/// to it (inserted bytes).
+const FOOTER_TAIL_SLACK: usize = 64;
 
 pub(super) struct ChannelDef {
     pub(super) id: u16,
@@ -190,6 +193,8 @@ pub(super) struct Walk<'a> {
     /// next good record starts here: a damaged length in one of them may
     /// have swallowed the start of the next chunk.
     pub(super) last_good_end: usize,
+    /// Byte ranges of the chunks read (start -> end).
+    pub(super) chunk_ends: BTreeMap<usize, usize>,
 }
 
 impl<'a> Walk<'a> {
@@ -205,6 +210,62 @@ impl<'a> Walk<'a> {
             truncated: false,
             data_crc_note: None,
             last_good_end: MCAP_MAGIC.len(),
+            chunk_ends: BTreeMap::new(),
+        }
+    }
+
+    fn chunk_read(&mut self, start: usize, end: usize, items: Vec<Inner>) {
+        self.units.insert(start, Unit::Chunk(items));
+        self.chunk_ends.insert(start, end);
+    }
+
+    /// A data-end record checks itself only by what follows it: a 4-byte
+    /// body and a well-framed record after it.
+    fn data_end_at(&self, body: &Range<usize>) -> bool {
+        body.len() == 4 && matches!(frame_at(self.bytes, body.end), Frame::Record { .. })
+    }
+
+    /// A footer is 20 bytes and ends the file, but for its magic (cut or
+    /// damaged): one in the middle of the file is damage that parses as a
+    /// footer, and must not end the walk.
+    fn footer_at(&self, body: &Range<usize>) -> bool {
+        body.len() == FOOTER_BYTES - FRAME_BYTES && self.bytes.len() - body.end <= FOOTER_TAIL_SLACK
+    }
+
+    /// Whether the bytes after a footer ending at `footer_end` are the
+    /// start of the end magic (a writer killed while writing it).
+    fn cut_in_magic(&self, footer_end: usize) -> bool {
+        let tail = &self.bytes[footer_end..];
+        tail.len() < MCAP_MAGIC.len() && MCAP_MAGIC.starts_with(tail)
+    }
+
+    /// Damage can frame its way past an intact chunk: a record between
+    /// chunks carries no CRC, and a damaged one may parse with a length
+    /// that runs over the next chunk. After any damage or a cut, the bytes
+    /// outside the chunks read are therefore searched for every chunk
+    /// record that passes its CRC, so each chunk whose own bytes are
+    /// intact is read whatever happened around it.
+    pub(super) fn rescan(&mut self) {
+        let b = self.bytes;
+        let mut q = MCAP_MAGIC.len();
+        while q + FRAME_BYTES <= b.len() {
+            if let Some((_, &end)) = self.chunk_ends.range(..=q).next_back().filter(|(_, &end)| end > q) {
+                q = end;
+                continue;
+            }
+            if b[q] == OP_CHUNK && !matches!(self.units.get(&q), Some(Unit::Chunk(_))) {
+                if let Frame::Record { body, .. } = frame_at(b, q) {
+                    if body.len() <= MAX_RECORD_BYTES {
+                        if let Ok(items) = decode_chunk(&b[q..body.end]) {
+                            self.chunk_read(q, body.end, items);
+                            self.skipped.retain(|s| s.offset as usize != q);
+                            q = body.end;
+                            continue;
+                        }
+                    }
+                }
+            }
+            q += 1;
         }
     }
 
@@ -232,7 +293,7 @@ impl<'a> Walk<'a> {
             let ok = match op {
                 OP_CHUNK => body.len() <= MAX_RECORD_BYTES && decode_chunk(&b[q..body.end]).is_ok(),
                 OP_METADATA => self.metadata_at(body).is_some_and(|m| m.name == METADATA_NAME),
-                _ => body.len() == 4 && matches!(frame_at(b, body.end), Frame::Record { .. }),
+                _ => self.data_end_at(&body),
             };
             if ok {
                 return Some(q);
@@ -288,7 +349,7 @@ impl<'a> Walk<'a> {
                 (OP_CHUNK, _) => {
                     match decode_chunk(&b[pos..end]) {
                         Ok(items) => {
-                            self.units.insert(pos, Unit::Chunk(items));
+                            self.chunk_read(pos, end, items);
                             self.last_good_end = end;
                         }
                         Err(reason) => {
@@ -312,6 +373,9 @@ impl<'a> Walk<'a> {
                     self.last_good_end = end;
                     true
                 }
+                // Damage ahead can frame bytes as a data end: trusted only
+                // as resync trusts one.
+                (_, Ok(Record::DataEnd(_))) if !self.data_end_at(&body) => false,
                 (_, Ok(Record::DataEnd(d))) => {
                     if d.data_section_crc != 0 {
                         let now = crc32fast::hash(&b[..pos]);
@@ -327,10 +391,13 @@ impl<'a> Walk<'a> {
                     self.last_good_end = end;
                     true
                 }
+                // A footer ends the file; one that does not is damage that
+                // looks like a footer, and the walk goes on past it.
+                (_, Ok(Record::Footer(_))) if !self.footer_at(&body) => false,
                 (_, Ok(Record::Footer(_))) => {
                     let tail = &b[end..];
                     if tail == MCAP_MAGIC {
-                    } else if tail.len() < MCAP_MAGIC.len() && MCAP_MAGIC.starts_with(tail) {
+                    } else if self.cut_in_magic(end) {
                         // Cut while writing the closing magic.
                         self.truncated = true;
                     } else {
@@ -448,7 +515,11 @@ impl<'a> Walk<'a> {
             });
             match found {
                 Some((o, items)) => {
-                    self.units.insert(o, Unit::Chunk(items));
+                    let end = match frame_at(b, o) {
+                        Frame::Record { body, .. } => body.end,
+                        _ => o,
+                    };
+                    self.chunk_read(o, end, items);
                 }
                 None => self.lost_chunk(
                     candidates.last().copied().unwrap_or(0),
