@@ -45,6 +45,7 @@ pub fn synthetic_frame(progress: f64) -> FrameState {
         active_waypoint: active,
         hit: (0..wps.len()).map(|i| i < active).collect(),
         hits: active as u64,
+        ended: None,
         waypoints_m: wps,
         trail_m,
     }

@@ -20,7 +20,7 @@ pub mod timeline;
 
 pub use camera::{camera_for, Bounds, CameraKind};
 pub use output::{OutputKind, Sink};
-pub use scene::{overlay_text, Quality, Renderer};
+pub use scene::{next_target, overlay_text, Quality, Renderer};
 pub use timeline::{frame_times, FrameState, Timeline};
 
 use crate::log::{read_log, EnvKind, LogError, RunLog};
@@ -95,7 +95,7 @@ impl RenderOptions {
             return bad(format!("--width and --height must be at most {max}, got {}x{}", self.width, self.height));
         }
         if !(self.fps.is_finite() && self.fps > 0.0 && self.fps <= 1000.0) {
-            return bad(format!("--fps must be in (0, 1000], got {}", self.fps));
+            return bad(format!("--fps must be in (0, 1000], got {}", crate::text::number(self.fps)));
         }
         if self.frames == Some(0) {
             return bad("--frames must be at least 1".into());
@@ -103,13 +103,14 @@ impl RenderOptions {
         for (name, v) in [("--from", self.from_s), ("--to", self.to_s)] {
             if let Some(v) = v {
                 if !(v.is_finite() && v >= 0.0) {
-                    return bad(format!("{name} must be a time >= 0 s, got {v}"));
+                    return bad(format!("{name} must be a time >= 0 s, got {}", crate::text::number(v)));
                 }
             }
         }
         if let (Some(a), Some(b)) = (self.from_s, self.to_s) {
             if a > b {
-                return bad(format!("--from {a} s is after --to {b} s"));
+                let n = crate::text::number;
+                return bad(format!("--from {} s is after --to {} s", n(a), n(b)));
             }
         }
         Ok(())
@@ -211,16 +212,17 @@ impl<'a> Job<'a> {
                 .push("the log has no flap/stick angles (/blimpsim/servos, older logs): drawing them neutral".into());
         }
         let (t0, t1) = timeline.span_s();
+        let n = crate::text::number;
         let from = opts.from_s.unwrap_or(t0).max(t0);
         let to = opts.to_s.unwrap_or(t1);
         if from > t1 {
-            return Err(RenderError::Option(format!("--from {from} s is after the end of the run ({t1:.1} s)")));
+            return Err(RenderError::Option(format!("--from {} s is after the end of the run ({t1:.1} s)", n(from))));
         }
         if to < t0 {
-            return Err(RenderError::Option(format!("--to {to} s is before the start of the run ({t0:.1} s)")));
+            return Err(RenderError::Option(format!("--to {} s is before the start of the run ({t0:.1} s)", n(to))));
         }
         if to > t1 + 1e-9 {
-            warnings.push(format!("--to {to} s is after the end of the run: stopping at {t1:.1} s"));
+            warnings.push(format!("--to {} s is after the end of the run: stopping at {t1:.1} s", n(to)));
         }
         let to = to.min(t1);
         let times_s = frame_times(from, to, opts.fps, opts.frames);
@@ -241,6 +243,15 @@ impl<'a> Job<'a> {
     /// The rendered time range, s.
     pub fn range_s(&self) -> (f64, f64) {
         self.range_s
+    }
+
+    /// The moment a still (.png) shows, with the trail up to it: `--from`
+    /// when given, else the end of the range (`--to`, or the run's end).
+    pub fn still_time_s(&self) -> f64 {
+        match self.opts.from_s {
+            Some(_) => self.range_s.0,
+            None => self.range_s.1,
+        }
     }
 
     /// The state and camera of frame `k`.
@@ -269,9 +280,8 @@ impl<'a> Job<'a> {
     pub fn run(&self, out: &Path, progress: &mut dyn FnMut(usize, usize)) -> Result<RenderReport, RenderError> {
         let start = std::time::Instant::now();
         let kind = OutputKind::of(out);
-        // A still shows one moment: the end of the range, with the whole trail.
         let frames: Vec<(f64, f64)> = match kind {
-            OutputKind::Still => vec![(self.range_s.1, 1.0)],
+            OutputKind::Still => vec![(self.still_time_s(), 1.0)],
             _ => {
                 let n = self.times_s.len();
                 self.times_s.iter().enumerate().map(|(k, t)| (*t, k as f64 / (n.max(2) - 1) as f64)).collect()
@@ -336,6 +346,10 @@ pub fn render_log(
 ) -> Result<RenderReport, RenderError> {
     let job = Job::new(log, opts)?;
     extra_warnings.extend(job.warnings().iter().cloned());
+    if OutputKind::of(out) == OutputKind::Still && opts.from_s.is_some() && opts.to_s.is_some() {
+        let at = crate::text::number(job.still_time_s());
+        extra_warnings.push(format!("a .png still shows one moment, --from ({at} s); --to is not used"));
+    }
     for w in &extra_warnings {
         warn(w);
     }

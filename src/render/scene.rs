@@ -222,6 +222,23 @@ impl Renderer {
     }
 }
 
+/// The overlay's "next" line, counted as the hits line counts: the waypoint
+/// list is flown cyclically (the coil's 19 hits are one lap of its 15
+/// waypoints and four of the next), so the next hit is numbered after the
+/// hits so far, with the waypoint it needs and the lap of the list it is on.
+/// Once the run has ended, how it ended.
+pub fn next_target(f: &FrameState) -> String {
+    if let Some(end) = &f.ended {
+        return format!("none, run ended ({end})");
+    }
+    let n = f.waypoints_m.len();
+    if n == 0 {
+        return "unknown (no waypoint list)".to_string();
+    }
+    let lap = f.hits / n as u64 + 1;
+    format!("hit {}: waypoint {} of {n}, lap {lap}", f.hits + 1, f.active_waypoint + 1)
+}
+
 /// The overlay's two columns: labels and values.
 pub fn overlay_text(f: &FrameState) -> (String, String) {
     let w = f.wind_world_mps;
@@ -229,15 +246,15 @@ pub fn overlay_text(f: &FrameState) -> (String, String) {
     let toward = w[1].atan2(w[0]).to_degrees().rem_euclid(360.0);
     let wind = if speed > 0.005 { format!("{speed:.2} m/s toward {toward:.0} deg") } else { "calm".to_string() };
     let buoyancy = f.buoyancy_level.map(|b| format!("{b:.3}")).unwrap_or_else(|| "-".into());
-    let n = f.waypoints_m.len();
-    let labels = "time\nq\nwind\nbuoyancy\nhits\nwaypoint".to_string();
+    let labels = "time\nq\nwind\nbuoyancy\nhits\nnext".to_string();
     let values = format!(
-        "{:.1} s\n{:.2}\n{wind}\n{buoyancy}\n{} ({} of {n} waypoints)\n{} of {n}",
+        "{:.1} s\n{:.2}\n{wind}\n{buoyancy}\n{} ({} of {} waypoints)\n{}",
         f.time_s,
         f.q,
         f.hits,
         f.hit.iter().filter(|h| **h).count(),
-        f.active_waypoint + 1,
+        f.waypoints_m.len(),
+        next_target(f),
     );
     (labels, values)
 }

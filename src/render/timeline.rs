@@ -30,6 +30,9 @@ pub struct FrameState {
     pub hit: Vec<bool>,
     /// Hits so far (a waypoint flown twice counts twice).
     pub hits: u64,
+    /// How the run ended, once the frame is at or past its success or
+    /// failure event ("success", "failure: ...").
+    pub ended: Option<String>,
     /// The flown path up to `time_s`, thinned, ending at `position_m`.
     pub trail_m: Vec<[f64; 3]>,
 }
@@ -40,6 +43,8 @@ pub struct Timeline<'a> {
     log: &'a RunLog,
     /// (step, waypoint index) of every waypoint hit, in order.
     hits: Vec<(u64, usize)>,
+    /// The step of the run's success or failure event, and what it was.
+    end: Option<(u64, String)>,
     /// Thinned flown path: (run time, position).
     trail: Vec<(f64, [f64; 3])>,
     /// Whether every step carries servo angles.
@@ -82,6 +87,11 @@ impl<'a> Timeline<'a> {
                 _ => None,
             })
             .collect();
+        let end = log.events.iter().find_map(|e| match &e.kind {
+            EventKind::Success => Some((e.step, "success".to_string())),
+            EventKind::Failure { reason } => Some((e.step, format!("failure: {reason}"))),
+            _ => None,
+        });
         let length_m: f64 = log.steps.windows(2).map(|w| dist(w[0].position_m, w[1].position_m)).sum();
         let spacing = (length_m / MAX_TRAIL_POINTS as f64).max(MIN_TRAIL_SPACING_M);
         let mut trail: Vec<(f64, [f64; 3])> = Vec::new();
@@ -91,7 +101,7 @@ impl<'a> Timeline<'a> {
             }
         }
         let has_servos = log.steps.iter().all(|s| s.servo_angles.is_some());
-        Timeline { log, hits, trail, has_servos }
+        Timeline { log, hits, end, trail, has_servos }
     }
 
     pub fn log(&self) -> &RunLog {
@@ -155,6 +165,7 @@ impl<'a> Timeline<'a> {
             active_waypoint: a.active_waypoint,
             hit,
             hits,
+            ended: self.end.as_ref().filter(|(step, _)| *step <= a.step).map(|(_, what)| what.clone()),
             trail_m,
         }
     }

@@ -335,3 +335,70 @@ fn fly_renders_the_flight_just_flown() {
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("blimp flights only"), "{err}");
 }
+
+#[test]
+fn a_still_shows_the_moment_of_from() {
+    let (path, log) = coil_log();
+    let end = log.steps.last().unwrap().time_s;
+    let o = RenderOptions { from_s: Some(50.0), ..opts(CameraKind::Follow) };
+    let still = tmp("from-50.png");
+    let r = render_file(path, &still, &o, &mut |_| {}, &mut |_, _| {}).unwrap();
+    assert_eq!((r.frames, r.from_s, r.to_s), (1, 50.0, 50.0), "end of the run is {end} s");
+    // Without --from: the end of the run.
+    let r = render_file(path, &tmp("end.png"), &opts(CameraKind::Follow), &mut |_| {}, &mut |_, _| {}).unwrap();
+    assert_eq!(r.to_s, end);
+    // With --to as well, the still is at --from and says --to is not used.
+    let mut warnings = Vec::new();
+    let both = RenderOptions { to_s: Some(80.0), ..o.clone() };
+    let r = render_file(path, &tmp("both.png"), &both, &mut |w| warnings.push(w.to_string()), &mut |_, _| {}).unwrap();
+    assert_eq!(r.from_s, 50.0);
+    assert!(warnings.iter().any(|w| w.contains("--to is not used")), "{warnings:?}");
+
+    // Through the command line the pixels are the moment's: `--from 50`
+    // draws what `--from 50 --to 50` draws, not the end of the run.
+    let pixels = |args: &[&str], name: &str| {
+        let out = tmp(name);
+        let mut a = vec!["render", path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--width", "160"];
+        a.extend_from_slice(&["--height", "120", "--no-overlay"]);
+        a.extend_from_slice(args);
+        let (code, err) = cli(&a, &[]);
+        assert_eq!(code, 0, "{err}");
+        let mut dec =
+            png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&out).unwrap())).read_info().unwrap();
+        let mut buf = vec![0; dec.output_buffer_size().unwrap()];
+        dec.next_frame(&mut buf).unwrap();
+        buf
+    };
+    let at_50 = pixels(&["--from", "50"], "cli-from.png");
+    assert!(at_50 == pixels(&["--from", "50", "--to", "50"], "cli-from-to.png"));
+    assert!(at_50 != pixels(&[], "cli-end.png"), "the still at 50 s looks like the end of the run");
+}
+
+#[test]
+fn the_overlay_counts_the_next_target_as_the_hits_line_does() {
+    let (_, log) = coil_log();
+    let timeline = blimpsim::render::Timeline::new(log);
+    let hit_step = |n: u64| {
+        log.events
+            .iter()
+            .find_map(|e| match e.kind {
+                blimpsim::log::EventKind::WaypointHit { hit_count, .. } if hit_count == n => Some(e.step),
+                _ => None,
+            })
+            .unwrap()
+    };
+    let time_of = |step: u64| log.steps.iter().find(|s| s.step == step).unwrap().time_s;
+    // One step after the 16th hit: the coil's 15 waypoints all hit, the
+    // 17th hit needs waypoint 2 again on the second lap.
+    let state = timeline.state_at(time_of(hit_step(16) + 1));
+    let (_, values) = blimpsim::render::overlay_text(&state);
+    assert!(values.contains("16 (15 of 15 waypoints)"), "{values}");
+    assert!(values.contains("hit 17: waypoint 2 of 15, lap 2"), "{values}");
+    // Early on, the first lap.
+    let state = timeline.state_at(time_of(hit_step(3) + 1));
+    assert_eq!(blimpsim::render::next_target(&state), "hit 4: waypoint 4 of 15, lap 1");
+    // After the 19th hit the run has ended: no target.
+    let state = timeline.state_at(log.steps.last().unwrap().time_s);
+    assert_eq!(state.hits, 19);
+    assert_eq!(blimpsim::render::next_target(&state), "none, run ended (success)");
+}
