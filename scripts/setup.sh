@@ -15,6 +15,10 @@ PACKAGES=(
   zstd
   python3-venv       # project-local venv for test tools (below)
   fonts-dejavu-core  # text in the sweep plots (PNG)
+  munge              # Slurm's authentication; the Slurm test runs its own munged with its own key
+  slurmctld          # Slurm 22.05: the test of scripts/slurm-sweep.sh starts a one-node cluster
+  slurmd
+  slurm-client       # sbatch, squeue, scontrol, sinfo, scancel
 )
 
 # The log tests read logs back with an independent MCAP reader, the Python

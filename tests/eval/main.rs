@@ -9,4 +9,5 @@ mod coil;
 mod fly;
 mod identify;
 mod render;
+mod slurm;
 mod sweep;
