@@ -1,6 +1,7 @@
-//! Dev probe: the PPO network figures of `blimpsim bench` (wall clock) and
+//! Maintenance probe: the PPO network figures of `blimpsim bench` (wall clock) and
 //! the same work per CPU second of this process (what a quiet machine would
-//! give when the shared one is loaded). Usage: ppo_probe [TORCH_THREADS]
+//! give when the shared one is loaded).
+//! Usage: cargo run --release -p blimpsim-tools --bin ppo_probe [TORCH_THREADS]
 use rand::SeedableRng;
 
 fn cpu_s() -> f64 {
