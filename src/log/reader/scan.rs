@@ -220,9 +220,15 @@ impl<'a> Walk<'a> {
     }
 
     /// A data-end record checks itself only by what follows it: a 4-byte
-    /// body and a well-framed record after it.
-    fn data_end_at(&self, body: &Range<usize>) -> bool {
-        body.len() == 4 && matches!(frame_at(self.bytes, body.end), Frame::Record { .. })
+    /// body and a well-framed record after it, or, met in order (`cut_ok`),
+    /// the end of a file cut there.
+    fn data_end_at(&self, body: &Range<usize>, cut_ok: bool) -> bool {
+        body.len() == 4
+            && match frame_at(self.bytes, body.end) {
+                Frame::Record { .. } => true,
+                Frame::Incomplete => cut_ok,
+                Frame::Malformed(_) => false,
+            }
     }
 
     /// A footer is 20 bytes and ends the file, but for its magic (cut or
@@ -293,7 +299,7 @@ impl<'a> Walk<'a> {
             let ok = match op {
                 OP_CHUNK => body.len() <= MAX_RECORD_BYTES && decode_chunk(&b[q..body.end]).is_ok(),
                 OP_METADATA => self.metadata_at(body).is_some_and(|m| m.name == METADATA_NAME),
-                _ => self.data_end_at(&body),
+                _ => self.data_end_at(&body, false),
             };
             if ok {
                 return Some(q);
@@ -375,7 +381,7 @@ impl<'a> Walk<'a> {
                 }
                 // Damage ahead can frame bytes as a data end: trusted only
                 // as resync trusts one.
-                (_, Ok(Record::DataEnd(_))) if !self.data_end_at(&body) => false,
+                (_, Ok(Record::DataEnd(_))) if !self.data_end_at(&body, true) => false,
                 (_, Ok(Record::DataEnd(d))) => {
                     if d.data_section_crc != 0 {
                         let now = crc32fast::hash(&b[..pos]);
