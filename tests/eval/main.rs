@@ -10,4 +10,5 @@ mod fly;
 mod identify;
 mod plants;
 mod render;
+mod slurm;
 mod sweep;

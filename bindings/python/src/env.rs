@@ -376,6 +376,8 @@ impl Env {
             waypoints_m: waypoints,
             hit: st.track.hit.clone(),
             hits: st.track.hits,
+            // A live frame is drawn before the episode's end is known.
+            ended: None,
             trail_m,
         }))
     }
