@@ -153,14 +153,14 @@ fn fly_and_replay_agree_on_t_l_e() {
     assert_eq!(fly(&opts, &mut |_| {}).unwrap(), logged);
 }
 
-/// Random waypoints, seed 4: 4 hits in 2400 steps, so the window from the
-/// 5th hit measures nothing. `fly`, its text, `replay` of its log and a
+/// Random waypoints, seed 4, 800 steps: 1 hit, so the window from the 5th
+/// hit measures nothing. `fly`, its text, `replay` of its log and a
 /// sweep row say the same: a failure, T 0, no L or E (null, n/a, empty).
 #[test]
 fn fewer_hits_than_the_window_needs_is_a_failure_without_l_or_e() {
     let path = tmp("few-hits.mcap");
     let out = blimpsim()
-        .args(["fly", "--trajectory", "random", "--seed", "4", "--json", "--log"])
+        .args(["fly", "--trajectory", "random", "--seed", "4", "--steps", "800", "--json", "--log"])
         .arg(&path)
         .output()
         .unwrap();
@@ -182,7 +182,7 @@ fn fewer_hits_than_the_window_needs_is_a_failure_without_l_or_e() {
     assert!(s["mean_distance_m"].is_null() && s["energy"].is_null(), "{r}");
 
     // The text tables print n/a, never a zero.
-    let text = blimpsim().args(["fly", "--trajectory", "random", "--seed", "4"]).output().unwrap();
+    let text = blimpsim().args(["fly", "--trajectory", "random", "--seed", "4", "--steps", "800"]).output().unwrap();
     let text = String::from_utf8_lossy(&text.stdout);
     assert!(
         text.contains("FAILED") && text.contains("L            n/a") && text.contains("E            n/a"),
