@@ -36,8 +36,9 @@ pub struct Summary {
     pub goals: Option<usize>,
     pub goals_of: Option<usize>,
     pub t_steps: u64,
-    pub l_m: f64,
-    pub e: f64,
+    /// None when the measured window is empty (fly's null).
+    pub l_m: Option<f64>,
+    pub e: Option<f64>,
     pub sim_time_s: f64,
     pub steps: u64,
     pub episode_return: f64,
@@ -187,8 +188,8 @@ impl TaskEnv {
             goals: None,
             goals_of: None,
             t_steps: m.t_steps,
-            l_m: m.l_m,
-            e: m.energy,
+            l_m: m.measured_l_m(),
+            e: m.measured_energy(),
             sim_time_s: t.sim_time_s,
             steps: t.steps,
             episode_return: t.episode_return,
@@ -201,12 +202,22 @@ impl TaskEnv {
                     fail_reason: coil.fail_reason,
                     hits: Some(coil.hits),
                     t_steps: coil.metrics.t_steps,
-                    l_m: coil.metrics.l_m,
-                    e: coil.metrics.energy,
+                    l_m: coil.metrics.measured_l_m(),
+                    e: coil.metrics.measured_energy(),
                     sim_time_s: coil.sim_time_s,
                     ..from_tally(false, None, Default::default())
                 },
-                None => from_tally(t.failure.is_none(), t.failure.clone(), t.metrics.metrics()),
+                None => {
+                    // fly's one outcome rule (env::metrics::run_outcome).
+                    use blimpsim::env::metrics::{run_outcome, MeasuredWindow, RunEnd};
+                    let m = t.metrics.metrics();
+                    let end = t.failure.clone().map_or(RunEnd::StepLimit, RunEnd::Failure);
+                    let window = MeasuredWindow::for_env(blimpsim::env::EnvKind::Blimp);
+                    match run_outcome(&end, window, t.hits, &m) {
+                        Ok(()) => from_tally(true, None, m),
+                        Err(reason) => from_tally(false, Some(reason), m),
+                    }
+                }
             },
             Inner::Turtle(env) => {
                 let s = t.turtle.summary();
@@ -232,8 +243,9 @@ impl TaskEnv {
                     goals: Some(s.goals_reached),
                     goals_of,
                     t_steps: s.t_steps,
-                    l_m: s.mean_distance_m,
-                    e: s.energy,
+                    // As fly's turtle report: no value over no measured step.
+                    l_m: (s.t_steps > 0).then_some(s.mean_distance_m),
+                    e: (s.t_steps > 0).then_some(s.energy),
                     sim_time_s: t.sim_time_s,
                     steps: t.steps,
                     episode_return: t.episode_return,

@@ -116,8 +116,9 @@ fn final_info<'py>(
     put(py, &d, "is_success", PyArray1::from_vec(py, bcol(&|s| s.success)).into_any(), &mask)?;
     put(py, &d, "success", PyArray1::from_vec(py, bcol(&|s| s.success)).into_any(), &mask)?;
     put(py, &d, "T_steps", PyArray1::from_vec(py, ucol(&|s| s.t_steps)).into_any(), &mask)?;
-    put(py, &d, "L_m", PyArray1::from_vec(py, col(&|s| s.l_m)).into_any(), &mask)?;
-    put(py, &d, "E", PyArray1::from_vec(py, col(&|s| s.e)).into_any(), &mask)?;
+    // No value (an empty measured window) is NaN in a float batch.
+    put(py, &d, "L_m", PyArray1::from_vec(py, col(&|s| s.l_m.unwrap_or(f64::NAN))).into_any(), &mask)?;
+    put(py, &d, "E", PyArray1::from_vec(py, col(&|s| s.e.unwrap_or(f64::NAN))).into_any(), &mask)?;
     put(py, &d, "sim_time_s", PyArray1::from_vec(py, col(&|s| s.sim_time_s)).into_any(), &mask)?;
     put(py, &d, "episode_steps", PyArray1::from_vec(py, ucol(&|s| s.steps)).into_any(), &mask)?;
     put(py, &d, "episode_return", PyArray1::from_vec(py, col(&|s| s.episode_return)).into_any(), &mask)?;

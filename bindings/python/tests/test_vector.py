@@ -64,7 +64,12 @@ def test_env_i_flies_the_single_env_episode_of_its_episode_seed():
             assert vinfo["_final_obs"][i] and np.array_equal(vinfo["final_obs"][i], obs)
             fi = vinfo["final_info"]
             assert fi["_T_steps"][i] and fi["T_steps"][i] == info["T_steps"]
-            assert fi["L_m"][i] == info["L_m"] and fi["E"][i] == info["E"]
+            for key in ("L_m", "E"):
+                # No value (an empty measured window): None alone, NaN in the batch.
+                if info[key] is None:
+                    assert np.isnan(fi[key][i]), key
+                else:
+                    assert fi[key][i] == info[key], key
             assert fi["episode_return"][i] == pytest.approx(info["episode_return"])
 
 
