@@ -46,3 +46,39 @@ impl std::fmt::Display for ModelSummary {
         write!(f, "timestep    {} s", self.timestep_s)
     }
 }
+
+/// The BLAS library libtorch runs on, found without loading libtorch:
+/// Debian's libtorch links `libblas.so.3`, which the dynamic linker finds
+/// in `LD_LIBRARY_PATH` or the system directories and which the
+/// alternatives system points at the reference BLAS or OpenBLAS (6-7x
+/// faster for the paper's networks). Returns the resolved path, or None.
+pub fn blas_library() -> Option<String> {
+    let multiarch = format!("{}-linux-gnu", std::env::consts::ARCH);
+    let mut dirs: Vec<std::path::PathBuf> =
+        std::env::var_os("LD_LIBRARY_PATH").map(|p| std::env::split_paths(&p).collect()).unwrap_or_default();
+    for d in ["/usr/lib", "/lib"] {
+        dirs.push(std::path::Path::new(d).join(&multiarch));
+    }
+    dirs.extend(["/usr/lib64", "/usr/lib"].map(std::path::PathBuf::from));
+    dirs.iter()
+        .map(|d| d.join("libblas.so.3"))
+        .find(|p| p.exists())
+        .map(|p| std::fs::canonicalize(&p).unwrap_or(p).display().to_string())
+}
+
+/// A short name for a BLAS path: "OpenBLAS (pthread)", "reference BLAS", ...
+pub fn describe_blas(path: &str) -> String {
+    if path.contains("openblas") {
+        if path.contains("pthread") {
+            "OpenBLAS (pthread)".into()
+        } else if path.contains("openmp") {
+            "OpenBLAS (OpenMP)".into()
+        } else {
+            "OpenBLAS".into()
+        }
+    } else if path.contains("mkl") {
+        "MKL".into()
+    } else {
+        "reference BLAS (slow: install libopenblas0-pthread)".into()
+    }
+}

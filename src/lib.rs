@@ -12,5 +12,7 @@ pub mod log;
 #[allow(unsafe_code)]
 pub mod mujoco;
 pub mod physics;
+pub mod policy;
 pub mod render;
+#[cfg(feature = "rl")]
 pub mod rl;

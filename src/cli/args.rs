@@ -7,6 +7,10 @@ use blimpsim::eval::fly::{Protocol, TrajectoryKind};
 use clap::Subcommand;
 use std::path::PathBuf;
 
+pub fn model_path(model: Option<PathBuf>) -> PathBuf {
+    model.unwrap_or_else(blimpsim::physics::default_model_path)
+}
+
 #[derive(Subcommand)]
 pub enum Command {
     /// Print the MuJoCo version and a summary of a model.
@@ -95,7 +99,10 @@ pub enum Command {
     Sweep(SweepArgs),
 }
 
+/// `blimpsim` parses these for its help and usage errors, then hands the
+/// command line to `blimpsim-train`, which reads them.
 #[derive(clap::Args)]
+#[allow(dead_code)]
 pub struct TrainArgs {
     #[arg(long, value_parser = choice(EnvKind::ALL, EnvKind::as_str, |_| None))]
     pub env: EnvKind,

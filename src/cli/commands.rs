@@ -8,10 +8,6 @@ use blimpsim::eval::fly::FlyOptions;
 use blimpsim::mujoco::Model;
 use std::path::PathBuf;
 
-pub fn model_path(model: Option<PathBuf>) -> PathBuf {
-    model.unwrap_or_else(blimpsim::physics::default_model_path)
-}
-
 pub fn identify(model: &std::path::Path, logs: Option<PathBuf>, seed: u64, json: bool, descent: bool) -> Result<()> {
     use blimpsim::eval::identify;
     let logs = logs.unwrap_or_else(identify::default_logs_dir);
@@ -148,46 +144,22 @@ pub fn render_with_bar(
     Ok(())
 }
 
-pub fn train(args: TrainArgs) -> Result<()> {
-    // "uniform:0:1" reads as "uniform:0,1".
-    let spec = match args.q_dist.split_once(':') {
-        Some((k, rest)) => format!("{k}:{}", rest.replace(':', ",")),
-        None => args.q_dist.clone(),
-    };
-    let q_dist: blimpsim::env::QDistribution = spec.parse().context("--q-dist")?;
-    let opts = blimpsim::eval::train::TrainOptions {
-        env: args.env,
-        base: args.base,
-        q_dist,
-        envs: args.envs,
-        steps_per_env: args.steps_per_env,
-        seed: args.seed,
-        config: args.config,
-        out: args.out,
-        resume: args.resume,
-        model: model_path(args.model),
-    };
-    let bar = indicatif::ProgressBar::new(1);
-    if let Ok(style) = indicatif::ProgressStyle::with_template(
-        "train [{bar:30}] {human_pos}/{human_len} steps {per_sec} ETA {eta} {msg}",
-    ) {
-        bar.set_style(style.progress_chars("=> "));
+/// `blimpsim train ...` is `blimpsim-train train ...`: the same command
+/// line, run by the binary that links libtorch.
+pub fn train(_args: TrainArgs) -> Result<()> {
+    super::launch::exec(std::env::args_os().skip(1))
+}
+
+/// A sweep's trainer: `blimpsim-train train` for each variant, quiet unless it fails.
+fn train_in_child(spec: &blimpsim::eval::sweep::training::TrainingSpec, out: &std::path::Path) -> Result<(), String> {
+    let request = blimpsim::eval::sweep::training::TrainRequest::prepare(spec, out)?;
+    let mut c = super::launch::command(request.args()).map_err(|e| format!("{e:#}"))?;
+    let output = c.output().map_err(|e| format!("running {}: {e}", c.get_program().to_string_lossy()))?;
+    if output.status.success() {
+        return Ok(());
     }
-    let summary = blimpsim::eval::train::train(&opts, |done, total, last| {
-        bar.set_length(total);
-        bar.set_position(done);
-        if let Some(m) = last {
-            bar.set_message(format!(
-                "epoch {} return {:.1} success {:.2}",
-                m.epoch + 1,
-                m.episode_return,
-                m.success_rate
-            ));
-        }
-    })?;
-    bar.finish_and_clear();
-    println!("{}", serde_json::to_string_pretty(&summary).context("serialising the summary")?);
-    Ok(())
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    Err(stderr.trim().strip_prefix("error: ").unwrap_or(stderr.trim()).to_string())
 }
 
 pub fn sweep(args: SweepArgs) -> Result<()> {
@@ -220,7 +192,7 @@ pub fn sweep(args: SweepArgs) -> Result<()> {
                 policy_cache: args.policy_cache,
                 train_only: args.train_only,
                 progress: true,
-                trainer: &sweep::training::train_policy,
+                trainer: &train_in_child,
                 note: &note,
             };
             (sweep::run(&plan, &opts)?, out)
@@ -304,6 +276,10 @@ pub fn bench(model: &std::path::Path, json: bool, rounds: usize) -> Result<()> {
     for (name, value, unit) in render {
         report.add(&name, value, unit);
     }
+    blimpsim::eval::bench::policy_figures(&mut report, rounds).context("policy forward-pass benchmark")?;
+    let exe = std::env::current_exe().context("locating the blimpsim executable")?;
+    report.add("startup_s", blimpsim::eval::bench::startup_s(&exe, 9).context("timing blimpsim --version")?, "s");
+    torch_figures(&mut report, &model, rounds)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&report.to_json()).context("serialising the report")?);
     } else {
@@ -312,10 +288,38 @@ pub fn bench(model: &std::path::Path, json: bool, rounds: usize) -> Result<()> {
     Ok(())
 }
 
+/// The libtorch figures, measured by `blimpsim-train bench` (this binary
+/// never loads libtorch), and the Rust forward pass's speed-up over tch's.
+/// Skipped with a note when the training binary is not there.
+fn torch_figures(report: &mut blimpsim::eval::bench::BenchReport, model: &Model, rounds: usize) -> Result<()> {
+    let args = ["bench", "--records", "--rounds", &rounds.to_string(), "--model"].map(std::ffi::OsString::from);
+    let mut c = match super::launch::command(args.into_iter().chain([model.source().as_os_str().to_owned()])) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("note: no libtorch figures: {e:#}");
+            return Ok(());
+        }
+    };
+    let bar = progress_bar(1, "bench PPO (blimpsim-train)");
+    let output = c.output().context("running blimpsim-train bench")?;
+    bar.finish_and_clear();
+    if !output.status.success() {
+        anyhow::bail!("blimpsim-train bench failed: {}", String::from_utf8_lossy(&output.stderr).trim());
+    }
+    let torch: blimpsim::eval::bench::BenchReport =
+        serde_json::from_slice(&output.stdout).context("reading blimpsim-train bench's figures")?;
+    report.figures.extend(torch.figures);
+    report.ratios.extend(torch.ratios);
+    if let (Some(rust), Some(tch)) = (report.get("policy_forward_rust_us"), report.get("policy_forward_tch_us")) {
+        report.add_ratio("policy_forward_rust_speedup_over_tch", tch / rust);
+    }
+    Ok(())
+}
+
 pub fn info(model: &std::path::Path, json: bool) -> Result<()> {
     let model = Model::from_xml_path(model)?;
     let summary = blimpsim::info::summarize(&model);
-    let blas = blimpsim::rl::blas::live_blas();
+    let blas = blimpsim::info::blas_library();
     if json {
         let mut v = serde_json::to_value(&summary).context("serialising summary")?;
         if let Some(o) = v.as_object_mut() {
@@ -325,8 +329,8 @@ pub fn info(model: &std::path::Path, json: bool) -> Result<()> {
     } else {
         println!("{summary}");
         match &blas {
-            Some(p) => println!("torch BLAS  {} ({p})", blimpsim::rl::blas::describe(p)),
-            None => println!("torch BLAS  none found mapped"),
+            Some(p) => println!("torch BLAS  {} ({p})", blimpsim::info::describe_blas(p)),
+            None => println!("torch BLAS  no libblas.so.3 found"),
         }
     }
     Ok(())

@@ -214,3 +214,71 @@ pub fn blimp_energy(mean_abs: &[f64; 4]) -> f64 {
 pub fn to4(v: &[f64]) -> [f64; 4] {
     [v[0], v[1], v[2], v[3]]
 }
+
+/// Which flight conditions the blimp's training episodes draw (the paper's
+/// wind ablation and beyond). In TOML: `false` (calm, nominal buoyancy),
+/// `true` (both), `"wind"` or `"buoyancy"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(try_from = "ConditionsRepr", into = "ConditionsRepr")]
+pub enum TrainingConditions {
+    /// Calm air at nominal buoyancy (the paper's recommended training).
+    Nominal,
+    /// A random mean wind per episode (+-1 m/s horizontal, +-0.1 m/s
+    /// vertical) with Dryden turbulence.
+    Wind,
+    /// A random buoyancy level in [0.9, 1.1] per episode.
+    Buoyancy,
+    /// Both.
+    WindAndBuoyancy,
+}
+
+impl TrainingConditions {
+    pub fn random_wind(self) -> bool {
+        matches!(self, Self::Wind | Self::WindAndBuoyancy)
+    }
+    pub fn random_buoyancy(self) -> bool {
+        matches!(self, Self::Buoyancy | Self::WindAndBuoyancy)
+    }
+    pub fn from_flags(wind: bool, buoyancy: bool) -> Self {
+        match (wind, buoyancy) {
+            (false, false) => Self::Nominal,
+            (true, false) => Self::Wind,
+            (false, true) => Self::Buoyancy,
+            (true, true) => Self::WindAndBuoyancy,
+        }
+    }
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(untagged)]
+enum ConditionsRepr {
+    Flag(bool),
+    Name(String),
+}
+
+impl TryFrom<ConditionsRepr> for TrainingConditions {
+    type Error = String;
+    fn try_from(r: ConditionsRepr) -> Result<Self, String> {
+        match r {
+            ConditionsRepr::Flag(b) => Ok(Self::from_flags(b, b)),
+            ConditionsRepr::Name(n) => match n.as_str() {
+                "wind" => Ok(Self::Wind),
+                "buoyancy" => Ok(Self::Buoyancy),
+                other => {
+                    Err(format!("randomize_conditions = \"{other}\": expected false, true, \"wind\" or \"buoyancy\""))
+                }
+            },
+        }
+    }
+}
+
+impl From<TrainingConditions> for ConditionsRepr {
+    fn from(c: TrainingConditions) -> Self {
+        match c {
+            TrainingConditions::Nominal => ConditionsRepr::Flag(false),
+            TrainingConditions::WindAndBuoyancy => ConditionsRepr::Flag(true),
+            TrainingConditions::Wind => ConditionsRepr::Name("wind".into()),
+            TrainingConditions::Buoyancy => ConditionsRepr::Name("buoyancy".into()),
+        }
+    }
+}

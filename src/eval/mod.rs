@@ -1,7 +1,8 @@
 //! Evaluation: flying test episodes, metrics, sweeps and tables.
 //!
-//! This layer sits on top of everything else (env, control, rl); the CLI is
-//! a thin wrapper around it.
+//! This layer sits on top of everything else (env, control, policy, rl); the
+//! CLI is a thin wrapper around it. Training ([`train`]) needs the `rl`
+//! feature; everything else runs without libtorch.
 
 pub mod bench;
 pub mod controllers;
@@ -10,4 +11,5 @@ pub mod identify;
 pub mod linearised;
 pub mod logged;
 pub mod sweep;
+#[cfg(feature = "rl")]
 pub mod train;

@@ -141,7 +141,7 @@ pub fn training_envs(
             }
         }
         EnvKind::Turtle => {
-            if cfg.randomize_conditions != crate::rl::ppo::TrainingConditions::Nominal {
+            if cfg.randomize_conditions != crate::env::blimp_task::TrainingConditions::Nominal {
                 return Err(TrainError::Option("randomize_conditions applies to the blimp only".into()));
             }
             if cfg.training_thrust_max != 1.0 || cfg.agreement_bonus != 1.0 {

@@ -8,7 +8,10 @@
 //!   actor's pass beside the critic's next (`update_threads = 2`, what
 //!   training uses);
 //! - `ppo_rollout_steps_per_s`: env-steps/s of a rollout through the given
-//!   vectorised runner with the policy in the loop.
+//!   vectorised runner with the policy in the loop;
+//! - `policy_forward_tch_us`: the bundled blimp actor's forward pass for one
+//!   batched step of 7 environments on tch, the figure
+//!   `crate::policy::bench` measures in plain Rust on the same inputs.
 
 use super::ppo::{Ppo, PpoConfig, RunInfo};
 use crate::env::api::Env;
@@ -79,13 +82,48 @@ pub fn rollout_rate<E: Env + 'static>(envs: &mut VecEnv<E>, steps: usize, seed: 
     Ok((steps * n) as f64 / t.elapsed().as_secs_f64())
 }
 
-/// The three PPO figures as (name, value, unit), best of `rounds`: the
+/// Microseconds per batched step of the bundled blimp actor on tch (the
+/// inputs of [`crate::policy::bench`], the state carried, the outputs
+/// copied back as a rollout does), best of `rounds`.
+pub fn tch_forward_us(rounds: usize) -> Result<f64, super::PpoError> {
+    use crate::policy::bench::{inputs, ROWS, STEPS};
+    let file = crate::policy::default_policy_dir("blimp-hinf-ppo").join(crate::policy::POLICY_FILE);
+    let (meta, tensors) = super::checkpoint::read_checkpoint(&file)?;
+    let cfg = PpoConfig::from_toml_str(EnvKind::Blimp, &meta.config_toml, &file.display().to_string())?;
+    let shape = cfg.actor_shape(meta.run.obs_dim, meta.run.act_dim);
+    let flat = tensors.iter().find(|(k, _)| k == "actor").map(|(_, t)| super::ppo::to_f32(t)).unwrap_or_default();
+    let net = super::nets::Net::from_flat(shape.clone(), &flat)
+        .map_err(|message| super::PpoError::Checkpoint { path: file.display().to_string(), message })?;
+    let (d, hn) = (shape.input, shape.lstm);
+    let xs: Vec<Vec<f32>> = (0..16).map(|t| inputs(d, t)).collect();
+    let (mut h, mut c) = (vec![0.0f32; ROWS * hn], vec![0.0f32; ROWS * hn]);
+    let mut mean = vec![0.0f32; ROWS * shape.output];
+    let rows = |v: &[f32], cols: usize| tch::Tensor::of_slice(v).view([(v.len() / cols) as i64, cols as i64]);
+    let mut best = f64::INFINITY;
+    for _ in 0..rounds.max(1) {
+        let t = Instant::now();
+        tch::no_grad(|| {
+            for k in 0..STEPS {
+                let (mu, h2, c2) = net.forward(&rows(&xs[k % xs.len()], d), &rows(&h, hn), &rows(&c, hn));
+                h2.view([-1]).copy_data(&mut h, ROWS * hn);
+                c2.view([-1]).copy_data(&mut c, ROWS * hn);
+                mu.view([-1]).copy_data(&mut mean, ROWS * shape.output);
+                std::hint::black_box(&mean);
+            }
+        });
+        best = best.min(t.elapsed().as_secs_f64() * 1e6 / STEPS as f64);
+    }
+    Ok(best)
+}
+
+/// The PPO figures as (name, value, unit), best of `rounds`: the
 /// rollout through `envs` (7 blimp environments for the reported figure).
 pub fn figures<E: Env + 'static>(
     envs: &mut VecEnv<E>,
     rounds: usize,
 ) -> Result<Vec<(&'static str, f64, &'static str)>, super::PpoError> {
     let (inf, upd, upd2) = network_rates(rounds, 1)?;
+    let forward_us = tch_forward_us(rounds)?;
     let mut roll = 0.0f64;
     for r in 0..rounds.max(1) {
         roll = roll.max(rollout_rate(envs, 300, r as u64)?);
@@ -95,5 +133,6 @@ pub fn figures<E: Env + 'static>(
         ("ppo_inference_steps_per_s", inf, "env-steps/s"),
         ("ppo_update_samples_per_s", upd, "samples/s"),
         ("ppo_update_2threads_samples_per_s", upd2, "samples/s"),
+        ("policy_forward_tch_us", forward_us, "us/step"),
     ])
 }

@@ -27,19 +27,7 @@ pub fn live_blas() -> Option<String> {
     found
 }
 
-/// A short name for a BLAS path: "OpenBLAS (pthread)", "reference BLAS", ...
+/// A short name for a BLAS path (see [`crate::info::describe_blas`]).
 pub fn describe(path: &str) -> String {
-    if path.contains("openblas") {
-        if path.contains("pthread") {
-            "OpenBLAS (pthread)".into()
-        } else if path.contains("openmp") {
-            "OpenBLAS (OpenMP)".into()
-        } else {
-            "OpenBLAS".into()
-        }
-    } else if path.contains("mkl") {
-        "MKL".into()
-    } else {
-        "reference BLAS (slow: install libopenblas0-pthread)".into()
-    }
+    crate::info::describe_blas(path)
 }

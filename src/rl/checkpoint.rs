@@ -25,7 +25,8 @@ pub struct CheckpointMeta {
     pub wall_s: f64,
 }
 
-pub const CHECKPOINT_FORMAT: u32 = 1;
+/// The `meta` entry's version, shared with the torch-free policy reader.
+pub const CHECKPOINT_FORMAT: u32 = crate::policy::META_FORMAT;
 
 impl Ppo {
     fn meta(&self) -> CheckpointMeta {
@@ -95,6 +96,7 @@ impl Ppo {
             Tensor::of_slice(&get("critic_v", nc)?),
             meta.critic_adam_steps,
         );
+        ppo.refresh_acting_copies();
         ppo.normalizer = meta.normalizer;
         ppo.epochs_done = meta.epochs_done;
         ppo.metrics = meta.metrics;

@@ -1,10 +1,12 @@
-//! The residual PPO agent on tch (libtorch 1.13).
+//! The residual PPO agent on tch (libtorch 1.13), behind the `rl` feature.
+//! Acting needs none of it: trained policies run in plain Rust
+//! ([`crate::policy`]).
 //!
 //! - [`ppo`] - the config, GAE, the clipped loss, rollouts and updates
 //!   (one readable file, CleanRL style).
 //! - [`checkpoint`] - saving and restoring the full training state.
 //! - [`nets`] - the recurrent actor and critic, flat parameters, Adam.
-//! - [`policy`] - trained policies for deployment (fly, sweeps).
+//! - [`policy`] - writing the deployable policy file.
 //! - [`bench`] - the `blimpsim bench` PPO figures.
 //! - [`blas`] - which BLAS libtorch is running on.
 
@@ -15,7 +17,6 @@ pub mod nets;
 pub mod policy;
 pub mod ppo;
 
-pub use policy::{default_policy_dir, load_agent, Policy, PolicyAgent};
 pub use ppo::{EpisodeMode, Ppo, PpoConfig, PpoError};
 
 /// Sets libtorch's intra-op and inter-op thread counts (once per process;

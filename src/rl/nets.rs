@@ -6,76 +6,12 @@
 //! each step is stored in the rollout and fed back in the update, as the
 //! original code trained), then tanh MLP layers, then a linear head. The
 //! actor's head gives the action means; its log-sigma is a separate,
-//! state-independent parameter.
+//! state-independent parameter. The shapes and the initialisation are
+//! [`crate::policy::net`]'s, which runs the same networks without libtorch.
 
-use rand::Rng;
-use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Normal};
 use tch::{Kind, Tensor};
 
-/// Shapes of one network.
-#[derive(Debug, Clone, PartialEq)]
-pub struct NetShape {
-    pub input: usize,
-    pub lstm: usize,
-    pub hidden: Vec<usize>,
-    pub output: usize,
-    /// Actor: a trailing log-sigma vector of `output` entries.
-    pub log_sigma: bool,
-}
-
-impl NetShape {
-    /// (rows, cols) of every parameter in order; a bias is (1, n).
-    fn layout(&self) -> Vec<(usize, usize)> {
-        let mut v = vec![(self.input + self.lstm, 4 * self.lstm), (1, 4 * self.lstm)];
-        let mut prev = self.lstm;
-        for &h in &self.hidden {
-            v.push((prev, h));
-            v.push((1, h));
-            prev = h;
-        }
-        v.push((prev, self.output));
-        v.push((1, self.output));
-        if self.log_sigma {
-            v.push((1, self.output));
-        }
-        v
-    }
-
-    pub fn num_params(&self) -> usize {
-        self.layout().iter().map(|(r, c)| r * c).sum()
-    }
-
-    /// Initial flat parameters: LSTM U(-1/sqrt(H), 1/sqrt(H)) (PyTorch's),
-    /// hidden layers N(0, 1/fan_in) with zero bias (the original's), the
-    /// head Xavier-normal with gain `head_gain * 5/3` (tanh), log-sigma
-    /// `log_sigma_init`.
-    pub fn init(&self, rng: &mut ChaCha8Rng, head_gain: f64, log_sigma_init: f64) -> Vec<f32> {
-        let mut out = Vec::with_capacity(self.num_params());
-        let k = 1.0 / (self.lstm as f64).sqrt();
-        for _ in 0..(self.input + self.lstm + 1) * 4 * self.lstm {
-            out.push(rng.random_range(-k..k) as f32);
-        }
-        let mut prev = self.lstm;
-        let mut normal = |n_in: usize, n_out: usize, std: f64, out: &mut Vec<f32>| {
-            let d = Normal::new(0.0, std).expect("positive std");
-            for _ in 0..n_in * n_out {
-                out.push(d.sample(rng) as f32);
-            }
-            out.extend(std::iter::repeat_n(0.0f32, n_out));
-        };
-        for &h in &self.hidden {
-            normal(prev, h, (1.0 / prev as f64).sqrt(), &mut out);
-            prev = h;
-        }
-        let head_std = head_gain * 5.0 / 3.0 * (2.0 / (prev + self.output) as f64).sqrt();
-        normal(prev, self.output, head_std, &mut out);
-        if self.log_sigma {
-            out.extend(std::iter::repeat_n(log_sigma_init as f32, self.output));
-        }
-        out
-    }
-}
+pub use crate::policy::NetShape;
 
 /// One network: a flat parameter tensor and leaf views of it.
 pub struct Net {

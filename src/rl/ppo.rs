@@ -41,6 +41,7 @@ use crate::env::api::{splitmix64, Env, EnvError, Event};
 use crate::env::blimp_task::RewardVariant;
 use crate::env::vector::VecEnv;
 use crate::env::EnvKind;
+use crate::policy::{Network, Scratch};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -51,6 +52,9 @@ use tch::{Kind, Tensor};
 
 // Checkpoints live in `rl::checkpoint`; re-exported so `rl::ppo::...` paths keep working.
 pub use super::checkpoint::{read_checkpoint, write_atomically, CheckpointMeta, CHECKPOINT_FORMAT};
+// Torch-free types that acting and the sweep configs share with training.
+pub use crate::env::blimp_task::TrainingConditions;
+pub use crate::policy::{ObsNormalizer, RunInfo};
 
 /// How an episode ends in training.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -62,72 +66,12 @@ pub enum EpisodeMode {
     Cyclic,
 }
 
-/// Which flight conditions the blimp's training episodes draw (the paper's
-/// wind ablation and beyond). In TOML: `false` (calm, nominal buoyancy),
-/// `true` (both), `"wind"` or `"buoyancy"`.
+/// The forward pass of the rollouts (see [`PpoConfig::rollout_forward`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(try_from = "ConditionsRepr", into = "ConditionsRepr")]
-pub enum TrainingConditions {
-    /// Calm air at nominal buoyancy (the paper's recommended training).
-    Nominal,
-    /// A random mean wind per episode (+-1 m/s horizontal, +-0.1 m/s
-    /// vertical) with Dryden turbulence.
-    Wind,
-    /// A random buoyancy level in [0.9, 1.1] per episode.
-    Buoyancy,
-    /// Both.
-    WindAndBuoyancy,
-}
-
-impl TrainingConditions {
-    pub fn random_wind(self) -> bool {
-        matches!(self, Self::Wind | Self::WindAndBuoyancy)
-    }
-    pub fn random_buoyancy(self) -> bool {
-        matches!(self, Self::Buoyancy | Self::WindAndBuoyancy)
-    }
-    pub fn from_flags(wind: bool, buoyancy: bool) -> Self {
-        match (wind, buoyancy) {
-            (false, false) => Self::Nominal,
-            (true, false) => Self::Wind,
-            (false, true) => Self::Buoyancy,
-            (true, true) => Self::WindAndBuoyancy,
-        }
-    }
-}
-
-#[derive(Serialize, Deserialize)]
-#[serde(untagged)]
-enum ConditionsRepr {
-    Flag(bool),
-    Name(String),
-}
-
-impl TryFrom<ConditionsRepr> for TrainingConditions {
-    type Error = String;
-    fn try_from(r: ConditionsRepr) -> Result<Self, String> {
-        match r {
-            ConditionsRepr::Flag(b) => Ok(Self::from_flags(b, b)),
-            ConditionsRepr::Name(n) => match n.as_str() {
-                "wind" => Ok(Self::Wind),
-                "buoyancy" => Ok(Self::Buoyancy),
-                other => {
-                    Err(format!("randomize_conditions = \"{other}\": expected false, true, \"wind\" or \"buoyancy\""))
-                }
-            },
-        }
-    }
-}
-
-impl From<TrainingConditions> for ConditionsRepr {
-    fn from(c: TrainingConditions) -> Self {
-        match c {
-            TrainingConditions::Nominal => ConditionsRepr::Flag(false),
-            TrainingConditions::WindAndBuoyancy => ConditionsRepr::Flag(true),
-            TrainingConditions::Wind => ConditionsRepr::Name("wind".into()),
-            TrainingConditions::Buoyancy => ConditionsRepr::Name("buoyancy".into()),
-        }
-    }
+#[serde(rename_all = "snake_case")]
+pub enum RolloutForward {
+    Rust,
+    Libtorch,
 }
 
 /// Every hyperparameter of a training run. Defaults: the paper's table for
@@ -190,6 +134,11 @@ pub struct PpoConfig {
     /// Gain of the actor's last layer (times tanh's 5/3, Xavier normal).
     pub last_layer_gain: f64,
     // --- compute ---
+    /// Which forward pass acts in the rollouts: "rust" (the plain-Rust
+    /// networks that fly the policies) or "libtorch" (the networks' own,
+    /// which trained the bundled agents: it reproduces their metrics.csv).
+    /// The two agree to about 1e-7, so runs differ only by that much.
+    pub rollout_forward: RolloutForward,
     /// libtorch intra-op threads (1 measured fastest for these sizes).
     pub torch_threads: usize,
     /// Threads stepping the environments (0: all cores).
@@ -260,6 +209,7 @@ impl PpoConfig {
             critic_hidden: if blimp { vec![196, 196, 196] } else { vec![64, 64] },
             log_sigma_init: -1.0,
             last_layer_gain: 0.01,
+            rollout_forward: RolloutForward::Rust,
             torch_threads: 1,
             env_threads: 0,
             update_threads: 2,
@@ -445,34 +395,6 @@ pub fn clipped_surrogate(ratio: &Tensor, adv: &Tensor, clip: f64) -> (Tensor, Te
     (loss, frac)
 }
 
-/// Running mean and variance of the observations (Welford/Chan merge).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ObsNormalizer {
-    pub mean: Vec<f64>,
-    pub var: Vec<f64>,
-    pub count: f64,
-}
-
-impl ObsNormalizer {
-    pub fn new(dim: usize) -> Self {
-        Self { mean: vec![0.0; dim], var: vec![1.0; dim], count: 1e-4 }
-    }
-    pub fn update(&mut self, x: &[f64]) {
-        let n = self.count + 1.0;
-        for ((m, v), xi) in self.mean.iter_mut().zip(&mut self.var).zip(x) {
-            let d = xi - *m;
-            *m += d / n;
-            *v = (*v * self.count + d * d * self.count / n) / n;
-        }
-        self.count = n;
-    }
-    pub fn apply(&self, x: &[f64], out: &mut [f32]) {
-        for (i, (o, xi)) in out.iter_mut().zip(x).enumerate() {
-            *o = ((xi - self.mean[i]) / (self.var[i] + 1e-8).sqrt()).clamp(-10.0, 10.0) as f32;
-        }
-    }
-}
-
 /// One row of metrics.csv.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpochMetrics {
@@ -525,17 +447,6 @@ impl EpochMetrics {
     }
 }
 
-/// What a run is about, beyond the hyperparameters (checked on resume).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct RunInfo {
-    pub env: String,
-    pub base: String,
-    pub q_dist: String,
-    pub seed: u64,
-    pub obs_dim: usize,
-    pub act_dim: usize,
-}
-
 /// The learner: networks, optimisers, normaliser and run state.
 pub struct Ppo {
     pub cfg: PpoConfig,
@@ -544,6 +455,10 @@ pub struct Ppo {
     pub critic: Net,
     pub actor_opt: Adam,
     pub critic_opt: Adam,
+    /// The networks' parameters in plain Rust for the rollouts, copied
+    /// after every update ([`Ppo::refresh_acting_copies`]).
+    actor_act: Network,
+    critic_act: Network,
     pub normalizer: Option<ObsNormalizer>,
     pub epochs_done: usize,
     pub metrics: Vec<EpochMetrics>,
@@ -559,6 +474,7 @@ pub struct Recurrent {
     pub c_pi: Vec<f32>,
     pub h_v: Vec<f32>,
     pub c_v: Vec<f32>,
+    scratch: Scratch,
 }
 
 impl Recurrent {
@@ -600,6 +516,11 @@ pub(super) fn to_f32(t: &Tensor) -> Vec<f32> {
     Vec::<f32>::from(&t.contiguous())
 }
 
+/// A network's parameters as the plain-Rust network that acts with them.
+fn acting_copy(net: &Net) -> Network {
+    Network::from_flat(net.shape.clone(), &net.to_vec()).expect("a network's own shape")
+}
+
 /// Output of one batched policy evaluation.
 pub struct PolicyStep {
     pub actions: Vec<Vec<f64>>,
@@ -624,6 +545,7 @@ impl Ppo {
         let actor_opt = Adam::new(actor.shape.num_params());
         let critic_opt = Adam::new(critic.shape.num_params());
         let normalizer = cfg.normalize_observations.then(|| ObsNormalizer::new(run.obs_dim));
+        let (actor_act, critic_act) = (acting_copy(&actor), acting_copy(&critic));
         Ok(Self {
             cfg,
             run,
@@ -631,6 +553,8 @@ impl Ppo {
             critic,
             actor_opt,
             critic_opt,
+            actor_act,
+            critic_act,
             normalizer,
             epochs_done: 0,
             metrics: Vec::new(),
@@ -647,7 +571,15 @@ impl Ppo {
             c_pi: vec![0.0; n * self.cfg.actor_lstm],
             h_v: vec![0.0; n * self.cfg.critic_lstm],
             c_v: vec![0.0; n * self.cfg.critic_lstm],
+            scratch: Scratch::default(),
         }
+    }
+
+    /// Copies the networks' current parameters into the plain-Rust
+    /// networks the rollouts act with (after an update or a restore).
+    pub fn refresh_acting_copies(&mut self) {
+        self.actor_act = acting_copy(&self.actor);
+        self.critic_act = acting_copy(&self.critic);
     }
 
     /// Observations as the networks see them (normalised if configured).
@@ -666,54 +598,64 @@ impl Ppo {
     /// Evaluates actor and critic on a batch, advances `state` and samples
     /// actions with `rng` (or takes the means when `rng` is None).
     pub fn policy_step(&self, obs: &[f32], state: &mut Recurrent, rng: Option<&mut ChaCha8Rng>) -> PolicyStep {
-        let d = self.run.obs_dim;
         let a_dim = self.run.act_dim;
-        let n = obs.len() / d;
-        tch::no_grad(|| {
-            let x = tensor2(obs, d);
-            let (mu, h, c) = self.actor.forward(
-                &x,
-                &tensor2(&state.h_pi, self.cfg.actor_lstm),
-                &tensor2(&state.c_pi, self.cfg.actor_lstm),
-            );
-            let (v, hv, cv) = self.critic.forward(
-                &x,
-                &tensor2(&state.h_v, self.cfg.critic_lstm),
-                &tensor2(&state.c_v, self.cfg.critic_lstm),
-            );
-            h.view([-1]).copy_data(&mut state.h_pi, n * self.cfg.actor_lstm);
-            c.view([-1]).copy_data(&mut state.c_pi, n * self.cfg.actor_lstm);
-            hv.view([-1]).copy_data(&mut state.h_v, n * self.cfg.critic_lstm);
-            cv.view([-1]).copy_data(&mut state.c_v, n * self.cfg.critic_lstm);
-            let mean = to_f32(&mu);
-            let values: Vec<f64> = to_f32(&v).into_iter().map(f64::from).collect();
-            let log_sigma: Vec<f64> = to_f32(self.actor.log_sigma()).into_iter().map(f64::from).collect();
-            let mut actions = Vec::with_capacity(n);
-            let mut logp = Vec::with_capacity(n);
-            let mut rng = rng;
-            for e in 0..n {
-                let m: Vec<f64> = mean[e * a_dim..(e + 1) * a_dim].iter().map(|&x| x as f64).collect();
-                let a: Vec<f64> = match rng.as_deref_mut() {
-                    Some(r) => m
-                        .iter()
-                        .zip(&log_sigma)
-                        .map(|(m, ls)| {
-                            let z: f64 = StandardNormal.sample(r);
-                            // Round through f32 so the stored sample is the one scored.
-                            (m + ls.exp() * z) as f32 as f64
-                        })
-                        .collect(),
-                    None => m.clone(),
-                };
-                logp.push(gaussian_log_prob(&a, &m, &log_sigma));
-                actions.push(a);
+        let n = obs.len() / self.run.obs_dim;
+        let (mean, values) = match self.cfg.rollout_forward {
+            RolloutForward::Rust => {
+                let (mut mean, mut v) = (vec![0.0f32; n * a_dim], vec![0.0f32; n]);
+                self.actor_act.step(obs, &mut state.h_pi, &mut state.c_pi, &mut mean, &mut state.scratch);
+                self.critic_act.step(obs, &mut state.h_v, &mut state.c_v, &mut v, &mut state.scratch);
+                (mean, v.into_iter().map(f64::from).collect())
             }
-            PolicyStep { actions, mean, logp, values }
+            RolloutForward::Libtorch => self.libtorch_step(obs, state),
+        };
+        let log_sigma: Vec<f64> = self.actor_act.log_sigma().iter().map(|&x| f64::from(x)).collect();
+        let mut actions = Vec::with_capacity(n);
+        let mut logp = Vec::with_capacity(n);
+        let mut rng = rng;
+        for e in 0..n {
+            let m: Vec<f64> = mean[e * a_dim..(e + 1) * a_dim].iter().map(|&x| x as f64).collect();
+            let a: Vec<f64> = match rng.as_deref_mut() {
+                Some(r) => m
+                    .iter()
+                    .zip(&log_sigma)
+                    .map(|(m, ls)| {
+                        let z: f64 = StandardNormal.sample(r);
+                        // Round through f32 so the stored sample is the one scored.
+                        (m + ls.exp() * z) as f32 as f64
+                    })
+                    .collect(),
+                None => m.clone(),
+            };
+            logp.push(gaussian_log_prob(&a, &m, &log_sigma));
+            actions.push(a);
+        }
+        PolicyStep { actions, mean, logp, values }
+    }
+
+    /// (actor means, values) of a batch on libtorch, advancing `state`.
+    fn libtorch_step(&self, obs: &[f32], state: &mut Recurrent) -> (Vec<f32>, Vec<f64>) {
+        let n = obs.len() / self.run.obs_dim;
+        let (hp, hv) = (self.cfg.actor_lstm, self.cfg.critic_lstm);
+        tch::no_grad(|| {
+            let x = tensor2(obs, self.run.obs_dim);
+            let (mu, h, c) = self.actor.forward(&x, &tensor2(&state.h_pi, hp), &tensor2(&state.c_pi, hp));
+            let (v, h2, c2) = self.critic.forward(&x, &tensor2(&state.h_v, hv), &tensor2(&state.c_v, hv));
+            h.view([-1]).copy_data(&mut state.h_pi, n * hp);
+            c.view([-1]).copy_data(&mut state.c_pi, n * hp);
+            h2.view([-1]).copy_data(&mut state.h_v, n * hv);
+            c2.view([-1]).copy_data(&mut state.c_v, n * hv);
+            (to_f32(&mu), to_f32(&v).into_iter().map(f64::from).collect())
         })
     }
 
     /// V of `obs` from the given recurrent critic state (no state update).
     fn value_of(&self, obs: &[f32], h_v: &[f32], c_v: &[f32]) -> Vec<f64> {
+        if self.cfg.rollout_forward == RolloutForward::Rust {
+            let (mut h, mut c, mut v) = (h_v.to_vec(), c_v.to_vec(), vec![0.0f32; obs.len() / self.run.obs_dim]);
+            self.critic_act.step(obs, &mut h, &mut c, &mut v, &mut Scratch::default());
+            return v.into_iter().map(f64::from).collect();
+        }
         tch::no_grad(|| {
             let (v, _, _) = self.critic.forward(
                 &tensor2(obs, self.run.obs_dim),
@@ -972,6 +914,7 @@ impl Ppo {
                 worker.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
             });
         }
+        self.refresh_acting_copies();
         let k = pi.steps.max(1) as f64;
         Ok(UpdateStats {
             policy_loss: pi.policy_loss / k,

@@ -1,4 +1,4 @@
-//! The command line: info, synth, physics-check and bench.
+//! The command line: info, synth, physics-check, bench and the training binary.
 //!
 //! One test binary per layer (one link instead of one per file); each file is a module.
 
@@ -6,5 +6,6 @@
 mod common;
 
 mod info;
+mod launch;
 mod physics;
 mod synth;

@@ -64,6 +64,17 @@ fn bench_json_reports_the_physics_figures() {
     // real-time factor is control steps x 0.1 s.
     let rtf = v["realtime_factor"].as_f64().unwrap();
     assert!((rtf - 0.1 * v["control_step_per_s"].as_f64().unwrap()).abs() < 1e-9);
+    // Start-up and the policy's forward pass in Rust; with `rl` the libtorch
+    // figures from blimpsim-train and the speed-up (tch time / Rust time).
+    assert!(v["startup_s"].as_f64().unwrap() > 0.0, "{v}");
+    let rust = v["policy_forward_rust_us"].as_f64().unwrap();
+    assert!(rust > 0.0, "{v}");
+    if cfg!(feature = "rl") {
+        let tch = v["policy_forward_tch_us"].as_f64().unwrap();
+        let speedup = v["ratios"]["policy_forward_rust_speedup_over_tch"].as_f64().unwrap();
+        assert!((speedup - tch / rust).abs() < 1e-9 * speedup, "{v}");
+        assert!(v["ppo_update_samples_per_s"].as_f64().unwrap() > 0.0, "{v}");
+    }
     let out = blimpsim().args(["bench", "--rounds", "0"]).output().unwrap();
     assert_eq!(out.status.code(), Some(1));
 }

@@ -31,10 +31,16 @@ pub fn fresh_dir(dir: &str, name: &str) -> PathBuf {
     d
 }
 
-/// The `blimpsim` binary, run from the package root (where `models/` lives).
+/// The `blimpsim` binary, run from the package root (where `models/` lives),
+/// with the training binary of this build (so it never reaches for cargo,
+/// whose `CARGO` the tests inherit).
 pub fn blimpsim() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_blimpsim"));
     c.current_dir(env!("CARGO_MANIFEST_DIR"));
+    match option_env!("CARGO_BIN_EXE_blimpsim-train") {
+        Some(t) => c.env("BLIMPSIM_TRAIN", t),
+        None => c.env_remove("CARGO"),
+    };
     c
 }
 

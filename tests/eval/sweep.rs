@@ -450,18 +450,21 @@ fn training_variants_are_cached_by_hash_and_the_missing_trainer_is_named() {
 
     // With the real seam: a PPO override the trainer does not know is a
     // clear error naming the variant and the key, before any trial.
-    let bad = Sweep::parse(
-        &text.replace("q = \"uniform:0,1\"\n", "q = \"uniform:0,1\"\nppo = { no_such_knob = 1 }\n"),
-        &dir,
-        None,
-    )
-    .unwrap();
-    let out = dir.join("o");
-    let mut o = opts(&out, 1, None);
-    o.trainer = &sweep::training::train_policy;
-    let err = sweep::run(&bad, &o).unwrap_err().to_string();
-    assert!(err.contains("u01") && err.contains("no_such_knob"), "{err}");
-    assert!(!out.join("results.csv").exists(), "no trial flew");
+    #[cfg(feature = "rl")]
+    {
+        let bad = Sweep::parse(
+            &text.replace("q = \"uniform:0,1\"\n", "q = \"uniform:0,1\"\nppo = { no_such_knob = 1 }\n"),
+            &dir,
+            None,
+        )
+        .unwrap();
+        let out = dir.join("o");
+        let mut o = opts(&out, 1, None);
+        o.trainer = &sweep::training::train_policy;
+        let err = sweep::run(&bad, &o).unwrap_err().to_string();
+        assert!(err.contains("u01") && err.contains("no_such_knob"), "{err}");
+        assert!(!out.join("results.csv").exists(), "no trial flew");
+    }
     // A (fake) trained policy that is not a policy: the flight names it.
     let mut o = opts(&dir.join("o2"), 1, None);
     o.trainer = &fake;
@@ -505,6 +508,7 @@ fn log_dir_writes_a_run_log_per_trial_without_changing_results() {
 
 /// The real trainer seam carries a variant's training conditions and PPO
 /// overrides into the trained policy's config (a tiny run: one short epoch).
+#[cfg(feature = "rl")]
 #[test]
 fn training_variants_reach_the_trainer_with_wind_and_overrides() {
     let dir = tmp("train-seam");

@@ -1,4 +1,5 @@
-//! PPO: GAE, loss, checkpoints, training runs, the RL-facing environment terms, libtorch smoke.
+//! PPO: GAE, loss, checkpoints, training runs, the RL-facing environment terms, libtorch smoke,
+//! and the torch-free policy forward pass against libtorch's.
 //!
 //! One test binary per layer (one link instead of one per file); each file is a module.
 
@@ -6,5 +7,6 @@
 mod common;
 
 mod env;
+mod policy;
 mod ppo;
 mod torch;

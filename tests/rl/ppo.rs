@@ -123,10 +123,10 @@ fn resume_continues_exactly_and_same_seed_repeats() {
     assert_eq!(m, metrics_without_time(&straight), "resumed run equals the straight run");
     let a = std::fs::read(straight.join("policy.pt")).unwrap();
     let b = std::fs::read(split.join("policy.pt")).unwrap();
-    let pa = blimpsim::rl::Policy::load(&straight).unwrap();
-    let pb = blimpsim::rl::Policy::load(&split).unwrap();
-    let mut ga = blimpsim::rl::PolicyAgent::new(std::sync::Arc::new(pa));
-    let mut gb = blimpsim::rl::PolicyAgent::new(std::sync::Arc::new(pb));
+    let pa = blimpsim::policy::Policy::load(&straight).unwrap();
+    let pb = blimpsim::policy::Policy::load(&split).unwrap();
+    let mut ga = blimpsim::policy::PolicyAgent::new(std::sync::Arc::new(pa));
+    let mut gb = blimpsim::policy::PolicyAgent::new(std::sync::Arc::new(pb));
     assert_eq!(ga.act(&[0.1, 0.2, 0.3, 0.4, 0.5]), gb.act(&[0.1, 0.2, 0.3, 0.4, 0.5]));
     assert!(!a.is_empty() && !b.is_empty());
 
@@ -165,8 +165,9 @@ fn two_update_threads_train_exactly_as_one() {
         }
         let (one, two) = (metrics_without_time(&runs[0]), metrics_without_time(&runs[1]));
         assert_eq!(one, two, "{name}: metrics");
-        let agent =
-            |d: &PathBuf| blimpsim::rl::PolicyAgent::new(std::sync::Arc::new(blimpsim::rl::Policy::load(d).unwrap()));
+        let agent = |d: &PathBuf| {
+            blimpsim::policy::PolicyAgent::new(std::sync::Arc::new(blimpsim::policy::Policy::load(d).unwrap()))
+        };
         let (mut a, mut b) = (agent(&runs[0]), agent(&runs[1]));
         for k in 0..5 {
             let obs: Vec<f64> = (0..8).map(|i| ((i * 7 + k * 3) as f64 * 0.37).sin()).collect();

@@ -1,6 +1,7 @@
 //! The `blimpsim bench` figures above the physics: environment step rates
 //! (one blimp environment, the vectorised runner on 1 and 2 threads), the
-//! H-infinity synthesis time and the cost of logging a real flight.
+//! H-infinity synthesis time and the cost of logging a real flight; with
+//! the `rl` feature, the PPO figures on libtorch ([`ppo_figures`]).
 
 use super::{BenchOptions, BenchReport};
 use crate::control::paper::BLIMP_DT_S;
@@ -33,6 +34,9 @@ pub enum BenchError {
     Fly(#[from] FlyError),
     #[error("benchmark logged coil flight")]
     LoggedFly(#[from] LoggedFlyError),
+    #[error("benchmark policy")]
+    Policy(#[from] crate::policy::PolicyError),
+    #[cfg(feature = "rl")]
     #[error("benchmark PPO agent")]
     Ppo(#[from] crate::rl::PpoError),
     #[error("benchmark scratch directory {path}")]
@@ -105,7 +109,15 @@ pub fn figures(
     report.add("log_bytes_per_step", bytes as f64 / n, "bytes");
     report.add_ratio("logging_overhead", (logged_s - plain_s) / plain_s);
 
-    // PPO: 7 blimp environments (the paper's N_env) with the policy in the loop.
+    Ok(())
+}
+
+/// The PPO figures on libtorch (`rl::bench`): the rollout through 7 blimp
+/// environments (the paper's N_env) with the policy in the loop, the
+/// networks' inference and update rates, and the bundled blimp actor's
+/// forward pass on tch (`policy_forward_tch_us`).
+#[cfg(feature = "rl")]
+pub fn ppo_figures(report: &mut BenchReport, model: &Arc<Model>, options: BenchOptions) -> Result<(), BenchError> {
     let envs = (0..7).map(|_| blimp_env(model, BlimpNavConfig::training())).collect::<Result<Vec<_>, BenchError>>()?;
     let mut seven = VecEnv::new(envs, 0)?;
     let ppo = crate::rl::bench::figures(&mut seven, options.rounds.min(3))?;

@@ -2,7 +2,10 @@
 //! table or (`--json`) as an object of name -> value with a "ratios"
 //! section. Each part of the simulator adds its own figures to a
 //! [`BenchReport`]: [`physics_figures`] (MuJoCo and the plugin) and
-//! [`env_figures`] (environments, synthesis, logging).
+//! [`env_figures`] (environments, synthesis, logging), [`policy_figures`]
+//! (the bundled actor's forward pass in plain Rust), [`startup_s`] (the
+//! binary's start-up) and, with the `rl` feature, [`ppo_figures`] (the PPO
+//! networks on libtorch).
 //!
 //! Timing on a shared machine is noisy, so every figure is the best of
 //! several interleaved rounds (the least-disturbed one); ratios are taken
@@ -11,20 +14,24 @@
 mod env;
 mod physics;
 
+#[cfg(feature = "rl")]
+pub use env::ppo_figures;
 pub use env::{figures as env_figures, BenchError};
 pub use physics::physics_figures;
 
 use serde_json::{Map, Value};
 use std::time::Instant;
 
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Figure {
     pub name: String,
     pub value: f64,
     pub unit: String,
 }
 
-#[derive(Clone, Debug, Default, PartialEq)]
+/// Serialised whole (figures with units) when `blimpsim-train` hands its
+/// libtorch figures to `blimpsim bench`.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BenchReport {
     pub figures: Vec<Figure>,
     /// Dimensionless ratios (e.g. plugin rate / raw rate).
@@ -82,6 +89,35 @@ impl Default for BenchOptions {
     fn default() -> Self {
         BenchOptions { rounds: 5, seconds_per_round: 0.3 }
     }
+}
+
+/// Adds `policy_forward_rust_us`: the bundled blimp actor's forward pass
+/// for one batched step of 7 environments in plain Rust, best of `rounds`.
+pub fn policy_figures(report: &mut BenchReport, rounds: usize) -> Result<(), BenchError> {
+    let policy = crate::policy::bench::bundled()?;
+    report.add("policy_forward_rust_us", crate::policy::bench::rust_forward_us(&policy, rounds), "us/step");
+    Ok(())
+}
+
+/// Wall time from spawning `exe --version` to its exit, the median of
+/// `runs` (after one unmeasured run that warms the page cache).
+pub fn startup_s(exe: &std::path::Path, runs: usize) -> std::io::Result<f64> {
+    let run = || -> std::io::Result<f64> {
+        let t = Instant::now();
+        let status = std::process::Command::new(exe)
+            .arg("--version")
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .status()?;
+        if !status.success() {
+            return Err(std::io::Error::other(format!("{} --version exited with {status}", exe.display())));
+        }
+        Ok(t.elapsed().as_secs_f64())
+    };
+    run()?;
+    let mut times = (0..runs.max(1)).map(|_| run()).collect::<std::io::Result<Vec<f64>>>()?;
+    times.sort_by(f64::total_cmp);
+    Ok(times[times.len() / 2])
 }
 
 /// Calls `f` in batches until `seconds` of wall time pass; returns calls/s.

@@ -39,15 +39,15 @@ pub fn default_policy_name(env: EnvKind, controller: ControllerKind) -> String {
 
 /// The agent of a PPO controller (None for a base controller alone),
 /// checked against the run's environment and base controller.
-pub fn policy_agent(opts: &FlyOptions) -> Result<Option<crate::rl::PolicyAgent>, FlyError> {
+pub fn policy_agent(opts: &FlyOptions) -> Result<Option<crate::policy::PolicyAgent>, FlyError> {
     if !opts.controller.needs_policy() {
         return Ok(None);
     }
     let dir = opts
         .policy
         .clone()
-        .unwrap_or_else(|| crate::rl::default_policy_dir(&default_policy_name(opts.env, opts.controller)));
-    let agent = crate::rl::load_agent(&dir).map_err(|source| FlyError::Policy { path: dir.clone(), source })?;
+        .unwrap_or_else(|| crate::policy::default_policy_dir(&default_policy_name(opts.env, opts.controller)));
+    let agent = crate::policy::load_agent(&dir).map_err(|source| FlyError::Policy { path: dir.clone(), source })?;
     let run = &agent.policy().run;
     let base = match opts.controller {
         ControllerKind::HinfPpo => "hinf",
@@ -81,7 +81,7 @@ pub fn fly(opts: &FlyOptions, on_step: &mut dyn FnMut(&FlyStep<'_>)) -> Result<F
 fn drive<E: Env>(
     env: &mut E,
     seed: u64,
-    mut agent: Option<crate::rl::PolicyAgent>,
+    mut agent: Option<crate::policy::PolicyAgent>,
     waypoints: impl Fn(&E) -> Option<Vec<[f64; 3]>>,
     on_step: &mut dyn FnMut(&FlyStep<'_>),
 ) -> Result<(), EnvError> {

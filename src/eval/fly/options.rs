@@ -161,7 +161,7 @@ pub enum FlyError {
     Policy {
         path: PathBuf,
         #[source]
-        source: crate::rl::PpoError,
+        source: crate::policy::PolicyError,
     },
     #[error("policy {path} was trained for --env {env} --base {base}, not for {wanted_env} with controller {wanted}")]
     PolicyMismatch { path: PathBuf, env: String, base: String, wanted_env: String, wanted: String },

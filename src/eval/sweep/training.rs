@@ -5,10 +5,12 @@
 //! only once training finished (it is trained in `<hash>.partial-<pid>` and
 //! renamed), so an interrupted training is never mistaken for a policy.
 //!
-//! The trainer is reached through one seam, [`train_policy`]: a function of
-//! the training spec and an output directory.
+//! The trainer is reached through one seam, a [`Trainer`]: a function of
+//! the training spec and an output directory ([`train_policy`] in process,
+//! or the training binary run with [`TrainRequest::args`]).
 
 use super::SweepError;
+use crate::env::blimp_task::TrainingConditions;
 use crate::env::mixer::QDistribution;
 use crate::eval::controllers::{ControllerKind, EnvKind};
 use serde::{Deserialize, Serialize};
@@ -109,40 +111,88 @@ impl TrainingSpec {
 /// (which exists and is empty). Returns a message on failure.
 pub type Trainer<'a> = &'a (dyn Fn(&TrainingSpec, &Path) -> Result<(), String> + Sync);
 
-/// The seam to the PPO trainer: `eval::train::train` writing its policy
-/// into `out_dir`, the directory `fly --policy` reads. The variant becomes
-/// a trainer config (`requested.toml` in `out_dir`): the paper's settings,
-/// its training conditions (wind, random buoyancy) and its `ppo` overrides,
-/// which the trainer validates (an unknown key is an error naming it).
-pub fn train_policy(spec: &TrainingSpec, out_dir: &Path) -> Result<(), String> {
-    let base = match spec.controller {
-        ControllerKind::HinfPpo => ControllerKind::Hinf,
-        ControllerKind::PidPpo => ControllerKind::Pid,
-        _ => ControllerKind::None,
-    };
-    let mut table = spec.ppo.clone();
-    if spec.wind || spec.random_buoyancy {
-        let conditions = crate::rl::ppo::TrainingConditions::from_flags(spec.wind, spec.random_buoyancy);
-        let value = toml::Value::try_from(conditions).map_err(|e| e.to_string())?;
-        table.insert("randomize_conditions".into(), value);
+/// What training one spec asks of the trainer: `blimpsim train`'s options.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainRequest {
+    pub env: EnvKind,
+    /// hinf, pid or none.
+    pub base: ControllerKind,
+    pub q: QDistribution,
+    pub steps_per_env: Option<u64>,
+    pub seed: u64,
+    /// `requested.toml` in the output directory.
+    pub config: PathBuf,
+    pub out: PathBuf,
+}
+
+impl TrainRequest {
+    /// The request for `spec` into `out_dir`. The variant becomes a trainer
+    /// config (`requested.toml` in `out_dir`, written here): the paper's
+    /// settings, its training conditions (wind, random buoyancy) and its
+    /// `ppo` overrides, which the trainer validates (an unknown key is an
+    /// error naming it).
+    pub fn prepare(spec: &TrainingSpec, out_dir: &Path) -> Result<Self, String> {
+        let base = match spec.controller {
+            ControllerKind::HinfPpo => ControllerKind::Hinf,
+            ControllerKind::PidPpo => ControllerKind::Pid,
+            _ => ControllerKind::None,
+        };
+        let mut table = spec.ppo.clone();
+        if spec.wind || spec.random_buoyancy {
+            let conditions = TrainingConditions::from_flags(spec.wind, spec.random_buoyancy);
+            let value = toml::Value::try_from(conditions).map_err(|e| e.to_string())?;
+            table.insert("randomize_conditions".into(), value);
+        }
+        let config = out_dir.join("requested.toml");
+        let text = format!(
+            "# training variant '{}' of a sweep\n{}",
+            spec.variant,
+            toml::to_string(&table).map_err(|e| e.to_string())?
+        );
+        std::fs::write(&config, text).map_err(|e| format!("writing {}: {e}", config.display()))?;
+        let envs = if spec.env == EnvKind::Blimp { 7 } else { 8 };
+        Ok(Self {
+            env: spec.env,
+            base,
+            q: spec.q,
+            steps_per_env: spec.total_steps.map(|t| t / envs),
+            seed: spec.seed,
+            config,
+            out: out_dir.to_path_buf(),
+        })
     }
-    let config = out_dir.join("requested.toml");
-    let text = format!(
-        "# training variant '{}' of a sweep\n{}",
-        spec.variant,
-        toml::to_string(&table).map_err(|e| e.to_string())?
-    );
-    std::fs::write(&config, text).map_err(|e| format!("writing {}: {e}", config.display()))?;
-    let envs = if spec.env == EnvKind::Blimp { 7 } else { 8 };
+
+    /// The command line of `blimpsim train` (and `blimpsim-train train`) for it.
+    pub fn args(&self) -> Vec<std::ffi::OsString> {
+        let mut a: Vec<std::ffi::OsString> =
+            ["train", "--env", self.env.as_str(), "--base", self.base.as_str()].into_iter().map(Into::into).collect();
+        a.extend(["--q-dist".into(), self.q.to_string().into()]);
+        if let Some(n) = self.steps_per_env {
+            a.extend(["--steps-per-env".into(), n.to_string().into()]);
+        }
+        a.extend(["--seed".into(), self.seed.to_string().into()]);
+        a.extend(["--config".into(), self.config.clone().into_os_string()]);
+        a.extend(["--out".into(), self.out.clone().into_os_string()]);
+        a
+    }
+}
+
+/// The in-process trainer: `eval::train::train` writing its policy into
+/// `out_dir`, the directory `fly --policy` reads. (The `blimpsim` binary
+/// runs `blimpsim-train` with [`TrainRequest::args`] instead, so that it
+/// never loads libtorch itself.)
+#[cfg(feature = "rl")]
+pub fn train_policy(spec: &TrainingSpec, out_dir: &Path) -> Result<(), String> {
+    let r = TrainRequest::prepare(spec, out_dir)?;
     let opts = crate::eval::train::TrainOptions {
-        env: spec.env,
-        base,
-        q_dist: spec.q,
+        env: r.env,
+        base: r.base,
+        q_dist: r.q,
         envs: None,
-        steps_per_env: spec.total_steps.map(|t| t / envs),
-        seed: spec.seed,
-        config: Some(config),
-        out: out_dir.to_path_buf(),
+        steps_per_env: r.steps_per_env,
+        seed: r.seed,
+        config: Some(r.config),
+        out: r.out,
         resume: false,
         model: crate::physics::default_model_path(),
     };
