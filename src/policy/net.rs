@@ -217,7 +217,7 @@ fn exp_f32(x: f32) -> f32 {
     p = p * r + 8.333_452e-3;
     p = p * r + 4.166_579_6e-2;
     p = p * r + 1.666_666_5e-1;
-    p = p * r + 5.000_000_1e-1;
+    p = p * r + 0.5;
     let er = p * r * r + r + 1.0;
     // 2^n: n + 127 into the exponent field (the shift drops the shifter's bits).
     er * f32::from_bits(t.to_bits().wrapping_add(127) << 23)
@@ -233,10 +233,10 @@ fn tanh(x: f32) -> f32 {
     let a = x.abs();
     let s = x * x;
     let mut p = -5.704_988_7e-3f32;
-    p = p * s + 2.063_908_9e-2;
+    p = p * s + 2.063_909e-2;
     p = p * s - 5.373_971_6e-2;
     p = p * s + 1.333_144_2e-1;
-    p = p * s - 3.333_328_2e-1;
+    p = p * s - 3.333_328e-1;
     let small = p * s * a + a;
     let large = 1.0 - 2.0 / (exp_f32(2.0 * a.min(10.0)) + 1.0);
     (if a < 0.625 { small } else { large }).copysign(x)

@@ -2,7 +2,6 @@
 //! does), and `blimpsim train` runs `blimpsim-train` with its command line,
 //! or says how to build it when it is missing.
 
-use crate::common::blimpsim;
 use std::path::Path;
 use std::process::Command;
 
@@ -56,15 +55,15 @@ fn train_runs_the_training_binary() {
         a
     };
     std::fs::write(dir.join("small.toml"), "epoch_steps = 64\nupdate_epochs = 1\nminibatch_size = 32\n").unwrap();
-    let bad = blimpsim().args(args("sideways:1")).output().unwrap();
+    let bad = crate::common::blimpsim().args(args("sideways:1")).output().unwrap();
     let stderr = String::from_utf8_lossy(&bad.stderr);
     assert_eq!(bad.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("--q-dist") && !stderr.contains("panicked"), "{stderr}");
-    let ok = blimpsim().args(args("const:0")).output().unwrap();
+    let ok = crate::common::blimpsim().args(args("const:0")).output().unwrap();
     assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
     let summary: serde_json::Value = serde_json::from_slice(&ok.stdout).unwrap();
     assert_eq!(summary["steps_total"], 128);
-    let fly = blimpsim()
+    let fly = crate::common::blimpsim()
         .args(["fly", "--env", "turtle", "--controller", "none", "--json", "--policy"])
         .arg(&out)
         .output()
