@@ -8,6 +8,11 @@ use blimpsim::physics::plant::PlantSpec;
 use clap::Subcommand;
 use std::path::PathBuf;
 
+/// The model file of `--plant` (default: the physical plant).
+pub fn model_path(plant: Option<PlantSpec>) -> PathBuf {
+    plant.unwrap_or_default().model_path()
+}
+
 #[derive(Subcommand)]
 pub enum Command {
     /// Print the MuJoCo version and a summary of a model.
@@ -100,7 +105,10 @@ pub enum Command {
     Sweep(SweepArgs),
 }
 
+/// `blimpsim` parses these for its help and usage errors, then hands the
+/// command line to `blimpsim-train`, which reads them.
 #[derive(clap::Args)]
+#[allow(dead_code)]
 pub struct TrainArgs {
     #[arg(long, value_parser = choice(EnvKind::ALL, EnvKind::as_str, |_| None))]
     pub env: EnvKind,

@@ -63,7 +63,7 @@ fn policies_are_looked_up_per_plant() {
     let physical = FlyOptions { steps: Some(50), trajectory: TrajectoryKind::Random, ..FlyOptions::default() };
     assert!(fly(&physical, &mut |_| {}).is_ok());
     let gazebo = gazebo_flight(ControllerKind::HinfPpo, 0);
-    if !blimpsim::rl::default_policy_dir("gazebo-blimp-hinf-ppo").is_dir() {
+    if !blimpsim::policy::default_policy_dir("gazebo-blimp-hinf-ppo").is_dir() {
         match fly(&gazebo, &mut |_| {}) {
             Err(e @ FlyError::NoBundledPolicy { .. }) => {
                 let m = e.to_string();

@@ -168,7 +168,7 @@ pub enum FlyError {
     Policy {
         path: PathBuf,
         #[source]
-        source: crate::rl::PpoError,
+        source: crate::policy::PolicyError,
     },
     #[error(
         "no bundled {controller} policy for plant '{plant}' ({} is missing): train one with `blimpsim train \

@@ -349,7 +349,7 @@ impl Sweep {
                 // this sweep's plant.
                 policy: c.policy.as_ref().map(resolve).or_else(|| {
                     (c.kind.needs_policy() && c.train.is_none()).then(|| {
-                        crate::rl::default_policy_dir(&crate::eval::fly::default_policy_name(f.env, c.kind, &plant))
+                        crate::policy::default_policy_dir(&crate::eval::fly::default_policy_name(f.env, c.kind, &plant))
                     })
                 }),
                 train: c.train.clone(),
