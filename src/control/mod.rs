@@ -35,7 +35,7 @@ pub use mixsyn::{augw, mixsyn};
 pub use norm::hinf_norm;
 pub use paper::{synthesize_all, synthesize_all_with, time_synthesis_s, PaperDesigns, Regularisation, SynthOptions};
 pub use pid::{PidBlimp, PidTurtle};
-pub use runtime::{DescendDesign, HinfBlimp, HinfBlimpOptions, HinfTurtle};
+pub use runtime::{DescendDesign, HinfBlimp, HinfBlimpOptions, HinfTurtle, YawLoop, AS_RUN_YAW_GAIN};
 
 use thiserror::Error;
 

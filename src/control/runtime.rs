@@ -252,6 +252,48 @@ pub enum DescendDesign {
     PaperModel,
 }
 
+/// The yaw loop's gain as the authors' test ran it, on the stored design
+/// K_ya fed the yaw error in degrees. IDENTIFIED from their logged
+/// H-infinity coil flight (`Hinf1_W0_B1`, q = 1, on the gazebo plant):
+/// flying the logged flight's start with gains 3 .. 5 (seeds 0-4), the
+/// mean rudder over the 10 s after each waypoint hit (hits 2-15) is closest
+/// to the logged one at 4 (rms 0.142 +- 0.002 of the command range,
+/// against 0.454 at gain 1; saturated-rudder fraction of the flight 0.29,
+/// logged 0.33; docs/control.md "The yaw loop as it ran").
+///
+/// Why the stored design is not what ran: the original runtime passes the
+/// yaw error to its SISO simulation as a one-element array, and numpy
+/// broadcasting turns the state update `x = A x + B u` into an n x n
+/// matrix whose first column it reads back, i.e. it runs
+/// `x+ = A x + 1 b_0 e` (every state driven by B's first entry) on the
+/// yaw error in radians. That controller depends on the realisation of
+/// the authors' matrices, which we do not have; its logged behaviour is
+/// four times K_ya on degrees.
+pub const AS_RUN_YAW_GAIN: f64 = 4.0;
+
+/// How the blimp's yaw loop runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum YawLoop {
+    /// As the authors' test ran it: K_ya on the yaw error in degrees times
+    /// [`AS_RUN_YAW_GAIN`] (the default).
+    #[default]
+    AsRun,
+    /// The design as synthesised on the paper's yaw plant (deg/s), fed the
+    /// yaw error in degrees.
+    Design,
+}
+
+impl YawLoop {
+    /// The factor on the yaw error in degrees.
+    pub fn gain(self) -> f64 {
+        match self {
+            YawLoop::AsRun => AS_RUN_YAW_GAIN,
+            YawLoop::Design => 1.0,
+        }
+    }
+}
+
 /// How the blimp's H-infinity controllers run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub struct HinfBlimpOptions {
@@ -260,13 +302,16 @@ pub struct HinfBlimpOptions {
     /// paper's numbers were produced without it (the original only clips
     /// the output; the state runs on linearly).
     pub antiwindup: bool,
+    #[serde(default)]
+    pub yaw: YawLoop,
 }
 
 /// The blimp's H-infinity controller at 10 Hz, run as the authors ran it:
 /// inputs e = [-planar distance, blimp altitude - goal altitude] for the
 /// altitude controller and -(yaw error) in degrees for the yaw loop (the
 /// paper's yaw plant theta' = -20 u_zeta is in deg/s: full rudder turns the
-/// blimp at ~20 deg/s). The ascend mode runs while the blimp is at or below
+/// blimp at ~20 deg/s), times the yaw gain the authors' test ran
+/// ([`YawLoop`]). The ascend mode runs while the blimp is at or below
 /// the waypoint, the descend mode above it; each mode's output is a
 /// deviation from its trim, clamped to the mode's window. Each mode keeps
 /// its own state, frozen while the other mode runs (as the original);
@@ -289,7 +334,7 @@ fn deviation_limits(t: &ModeTrim) -> ([f64; 3], [f64; 3]) {
 
 impl HinfBlimp {
     /// The authors' configuration: descend runs the ascend design, no
-    /// anti-windup.
+    /// anti-windup, the yaw loop as it ran.
     pub fn new(d: &PaperDesigns) -> Result<Self> {
         Self::with_options(d, HinfBlimpOptions::default())
     }
@@ -358,7 +403,7 @@ impl BaseController for HinfBlimp {
         out[blimp_channels::SERVO] += du[1];
         out[blimp_channels::THRUST] += du[2];
         let yaw_error_deg = errors[blimp_errors::YAW_ERROR_RAD].to_degrees();
-        out[blimp_channels::RUDDER] = self.yaw.step(&[-yaw_error_deg])[0];
+        out[blimp_channels::RUDDER] = self.yaw.step(&[-yaw_error_deg * self.options.yaw.gain()])[0];
         for (c, v) in out.iter_mut().enumerate() {
             *v = v.clamp(trim.lo[c], trim.hi[c]).clamp(-1.0, 1.0);
         }

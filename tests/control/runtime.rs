@@ -5,7 +5,7 @@ use crate::common::control::designs;
 use blimpsim::control::eig::eigenvalues;
 use blimpsim::control::lti::StateSpace;
 use blimpsim::control::runtime::{AltitudeMode, SaturatedController, ASCEND_TRIM, DESCEND_TRIM};
-use blimpsim::control::{DescendDesign, HinfBlimp, HinfBlimpOptions, HinfTurtle, PidBlimp, PidTurtle};
+use blimpsim::control::{DescendDesign, HinfBlimp, HinfBlimpOptions, HinfTurtle, PidBlimp, PidTurtle, YawLoop};
 use blimpsim::env::{blimp_channels as ch, blimp_errors as be, turtle_actions, BaseController};
 use nalgebra::{DMatrix, DVector};
 use std::f64::consts::PI;
@@ -200,10 +200,16 @@ fn fly_yaw(c: &mut dyn BaseController, yaw_error0: f64, seconds: f64) -> Vec<f64
     errors
 }
 
+/// The design on the plant it was designed for (the as-run gain is for the
+/// authors' vehicle, not this model).
+fn design_yaw(d: &blimpsim::control::PaperDesigns) -> HinfBlimp {
+    HinfBlimp::with_options(d, HinfBlimpOptions { yaw: YawLoop::Design, ..Default::default() }).unwrap()
+}
+
 #[test]
 fn yaw_controller_on_the_delayed_integrator() {
     for e0 in [1.0, -2.5] {
-        let mut c = HinfBlimp::new(designs()).unwrap();
+        let mut c = design_yaw(designs());
         let errs = fly_yaw(&mut c, e0, 120.0);
         let last = errs[errs.len() - 1].abs();
         assert!(last < 0.01 * e0.abs(), "yaw error after 120 s: {last}");
@@ -214,8 +220,30 @@ fn yaw_controller_on_the_delayed_integrator() {
     // A design with a first-order Pade approximation copes with the true delay too.
     let o = blimpsim::control::SynthOptions { pade_order: 1, ..Default::default() };
     let d = blimpsim::control::synthesize_all_with(&o).unwrap();
-    let errs = fly_yaw(&mut HinfBlimp::new(&d).unwrap(), 1.0, 120.0);
+    let errs = fly_yaw(&mut design_yaw(&d), 1.0, 120.0);
     assert!(errs.last().unwrap().abs() < 0.01);
+}
+
+/// The yaw loop as the authors' test ran it is the design with its input
+/// scaled by the identified gain: the same error gives AS_RUN_YAW_GAIN times
+/// the design's rudder while neither saturates, and saturates sooner.
+#[test]
+fn as_run_yaw_loop_is_the_design_scaled() {
+    let d = designs();
+    let (mut run, mut design) = (HinfBlimp::new(d).unwrap(), design_yaw(d));
+    assert_eq!(run.options().yaw, YawLoop::AsRun);
+    let mut e = [0.0; be::LEN];
+    e[be::YAW_ERROR_RAD] = 0.05;
+    for _ in 0..5 {
+        let (a, b) = (run.command(&e)[ch::RUDDER], design.command(&e)[ch::RUDDER]);
+        assert!(a.abs() < 1.0 && (a - blimpsim::control::AS_RUN_YAW_GAIN * b).abs() < 1e-9, "{a} vs {b}");
+    }
+    e[be::YAW_ERROR_RAD] = 1.0;
+    let (mut a, mut b) = (0.0, 0.0);
+    for _ in 0..20 {
+        (a, b) = (run.command(&e)[ch::RUDDER], design.command(&e)[ch::RUDDER]);
+    }
+    assert!(a.abs() == 1.0 && b.abs() < 1.0, "as run {a}, design {b}");
 }
 
 #[test]
@@ -351,7 +379,8 @@ fn descend_design_options() {
     };
     let mut authors = HinfBlimp::new(d).unwrap();
     let mut paper =
-        HinfBlimp::with_options(d, HinfBlimpOptions { descend: DescendDesign::PaperModel, antiwindup: false }).unwrap();
+        HinfBlimp::with_options(d, HinfBlimpOptions { descend: DescendDesign::PaperModel, ..Default::default() })
+            .unwrap();
     let (mut ua, mut up) = (Vec::new(), Vec::new());
     for _ in 0..30 {
         (ua, up) = (authors.command(&e), paper.command(&e));
