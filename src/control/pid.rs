@@ -4,8 +4,9 @@
 //! output clipped to the channel range, dt 0.1 s. Like the original, the
 //! blimp PID reads the scaled, noisy observation (a fresh N(0, 0.02) draw on
 //! s_z, s_l, s_theta, separate from the agent's):
-//! - yaw: e = s_theta (bearing minus heading over pi), de/dt = -gyro z rate
-//!   in raw rad/s (the original's NED gyro);
+//! - yaw: e = s_theta (bearing minus heading over pi), de/dt = the gyro z
+//!   rate in deg/s, NED (the original reads uav_pose.angVelocity, which the
+//!   LibrePilot bridge fills with its GyroState in deg/s);
 //! - elevator and servo: e = s_z (goal minus blimp altitude over 100 m);
 //! - thrust: e = -(s_l + 1) = -2 d3D / (100 sqrt 3), so
 //!   delta = 0.2 + 0.01848 d3D, 0.4 at 10.8 m and saturating at 0.6 beyond
@@ -96,7 +97,11 @@ impl BaseController for PidBlimp {
         let s_l = errors[blimp_errors::OBS_DISTANCE];
         let s_theta = errors[blimp_errors::OBS_YAW];
         let mut out = vec![0.0; blimp_channels::LEN];
-        out[blimp_channels::RUDDER] = self.yaw.step(s_theta, -errors[blimp_errors::YAW_RATE_RAD_S]);
+        // The original's derivative is uav_pose.angVelocity.z, which the
+        // LibrePilot bridge fills with GyroState in deg/s (its odometry
+        // message converts the same value with pi/180).
+        let yaw_rate_ned_deg_s = -errors[blimp_errors::YAW_RATE_RAD_S].to_degrees();
+        out[blimp_channels::RUDDER] = self.yaw.step(s_theta, yaw_rate_ned_deg_s);
         out[blimp_channels::ELEVATOR] = self.altitude.step(s_z, 0.0);
         out[blimp_channels::SERVO] = self.servo.step(s_z, 0.0);
         out[blimp_channels::THRUST] = self.velocity.step(-(s_l + 1.0), 0.0);

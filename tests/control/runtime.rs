@@ -431,7 +431,8 @@ fn pid_blimp_matches_hand_computation() {
     e[be::OBS_DISTANCE] = 2.0 * 20.0 / (100.0 * 3f64.sqrt()) - 1.0; // 20 m (3-D)
     e[be::OBS_YAW] = 0.4 / PI;
     let u = c.command(&e);
-    let (ey, dey) = (0.4 / PI, -0.1);
+    // The derivative is the NED gyro rate in deg/s (LibrePilot's GyroState).
+    let (ey, dey) = (0.4 / PI, -0.1f64.to_degrees());
     let rudder = 0.5 * (10.0 * ey + 0.001 * (ey * 0.1) + 0.01 * dey);
     let ez: f64 = -0.05;
     let elevator = 2.0 * (6.0 * ez + 0.02 * ez * 0.1) + 0.005;
