@@ -259,7 +259,8 @@ pub enum DescendDesign {
 /// mean rudder over the 10 s after each waypoint hit (hits 2-15) is closest
 /// to the logged one at 4 (rms 0.142 +- 0.002 of the command range,
 /// against 0.454 at gain 1; saturated-rudder fraction of the flight 0.29,
-/// logged 0.33; docs/control.md "The yaw loop as it ran").
+/// logged 0.33; docs/physics.md, "The controllers as the authors' test ran
+/// them").
 ///
 /// Why the stored design is not what ran: the original runtime passes the
 /// yaw error to its SISO simulation as a one-element array, and numpy

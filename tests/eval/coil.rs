@@ -20,12 +20,14 @@ fn assert_completes_near(r: &FlyReport, t_steps: u64, l_m: f64, e: f64) {
     assert!((en - e).abs() < 0.01, "E {en} vs {e}\n{r}");
 }
 
+/// With the yaw loop as the authors' test ran it (four times the stored
+/// design; it was T 2348 / 2351 / 2640 / 2641 with the design alone).
 #[test]
 fn hinf_completes_the_coil_nominal_and_heavy() {
-    assert_completes_near(&run(ControllerKind::Hinf, 0.0, 1.0), 2348, 30.51, 0.439);
-    assert_completes_near(&run(ControllerKind::Hinf, 1.0, 1.0), 2351, 30.53, 0.432);
-    assert_completes_near(&run(ControllerKind::Hinf, 0.0, 0.93), 2640, 30.98, 0.494);
-    assert_completes_near(&run(ControllerKind::Hinf, 1.0, 0.93), 2641, 31.72, 0.483);
+    assert_completes_near(&run(ControllerKind::Hinf, 0.0, 1.0), 2797, 32.14, 0.490);
+    assert_completes_near(&run(ControllerKind::Hinf, 1.0, 1.0), 2785, 31.31, 0.484);
+    assert_completes_near(&run(ControllerKind::Hinf, 0.0, 0.93), 2557, 31.68, 0.547);
+    assert_completes_near(&run(ControllerKind::Hinf, 1.0, 0.93), 2744, 32.19, 0.543);
 }
 
 /// At the authors' light level (b = 1.07: +4.08 N on the physical plant,

@@ -45,8 +45,15 @@ fn hinf_meets_the_identification_criteria_the_readme_reports() {
     let met: Vec<&str> = r.criteria.iter().filter(|c| c.pass).map(|c| c.figure.as_str()).collect();
     // Under the paper protocol's buoyancy mapping (the authors' b = 1 is
     // 1.46 % heavy) the physical plant meets these; it met the two H-infinity
-    // climb bins too when b = 1 meant neutral (README, identification).
-    for want in ["mean ground speed, m/s", "T (steps from the 5th hit)", "course rate at saturated rudder, deg/s"] {
+    // climb bins too when b = 1 meant neutral, and the H-infinity ground
+    // speed before the yaw loop ran as the authors' test ran it (2.72 m/s;
+    // 2.33 m/s now: the four times stronger rudder weaves on this plant;
+    // README, identification).
+    for want in [
+        "T (steps from the 5th hit)",
+        "course rate at saturated rudder, deg/s",
+        "climb rate at altitude error [-12, -4) m, m/s",
+    ] {
         assert!(met.contains(&want), "{want} not met: {r}");
     }
     let hinf_met = r.criteria.iter().filter(|c| c.controller == "hinf" && c.pass).count();

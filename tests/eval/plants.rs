@@ -109,9 +109,48 @@ fn gazebo_identification_meets_what_the_readme_reports() {
         ("hinf", "mean ground speed, m/s"),
         ("hinf", "T (steps from the 5th hit)"),
         ("hinf", "climb rate at altitude error [-inf, -12) m, m/s"),
+        ("hinf", "climb rate at altitude error [-12, -4) m, m/s"),
         ("pid", "climb rate at altitude error [-inf, -12) m, m/s"),
         ("pid", "climb rate at altitude error [4, inf) m, m/s"),
     ] {
         assert!(met(ctrl, fig), "{ctrl}: {fig} not met\n{r}");
     }
+}
+
+/// The H-infinity yaw loop as the authors' test ran it (four times the
+/// stored design on degrees, identified from their logged rudder): like the
+/// logged flight, the rudder is saturated 0.5-1.5 s after each waypoint hit
+/// of the coil (the stored design gave about 0.2 there).
+#[test]
+fn gazebo_hinf_rudder_after_hits_is_the_logged_one() {
+    use blimpsim::eval::identify::{default_logs_dir, fly_samples, read_gazebo_csv};
+    let logged = read_gazebo_csv(&default_logs_dir().join("Hinf1_W0_B1.csv")).unwrap();
+    let (p0, p1) = (logged[0].position_m, logged[10].position_m);
+    let start = (p0, (p1[1] - p0[1]).atan2(p1[0] - p0[0]));
+    let (flown, done) = fly_samples(&PlantSpec::Gazebo.model_path(), ControllerKind::Hinf, 0, Some(start)).unwrap();
+    assert!(done);
+    let after_hits = |s: &[blimpsim::eval::identify::Sample]| -> f64 {
+        let hits: Vec<usize> = (1..s.len()).filter(|&i| s[i].goal_m != s[i - 1].goal_m).skip(1).take(12).collect();
+        let v: Vec<f64> = hits.iter().flat_map(|&h| h + 5..h + 15).map(|k| s[k].command[0].abs()).collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let (ours, theirs) = (after_hits(&flown), after_hits(&logged));
+    assert!(theirs > 0.9, "logged {theirs}");
+    assert!(ours > 0.85, "mean |rudder| 0.5-1.5 s after a hit: ours {ours}, logged {theirs}");
+}
+
+/// The authors' light blimp (b = 1.07, 4.07 N light) under the paper
+/// protocol in calm air: their H-infinity completed the coil there, and so
+/// does ours on the gazebo plant (with the stored yaw design it circled
+/// 4.8 m above the bottom waypoint until the time limit).
+#[test]
+fn gazebo_hinf_completes_the_light_coil() {
+    let opts = FlyOptions {
+        controller: ControllerKind::Hinf,
+        buoyancy: 1.07,
+        model: PlantSpec::Gazebo.model_path(),
+        ..FlyOptions::default()
+    };
+    let r = fly(&opts, &mut |_| {}).unwrap();
+    assert!(r.success, "{r:?}");
 }
