@@ -47,7 +47,7 @@ fn hinf_meets_the_identification_criteria_the_readme_reports() {
     // 1.46 % heavy) the physical plant meets these; it met the two H-infinity
     // climb bins too when b = 1 meant neutral, and the H-infinity ground
     // speed before the yaw loop ran as the authors' test ran it (2.72 m/s;
-    // 2.33 m/s now: the four times stronger rudder weaves on this plant;
+    // 2.33 m/s now: the four times stronger rudder costs this plant speed;
     // README, identification).
     for want in [
         "T (steps from the 5th hit)",
