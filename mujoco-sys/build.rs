@@ -14,6 +14,9 @@ fn main() {
         println!("cargo:rerun-if-changed={header}");
     }
     println!("cargo:rerun-if-changed=wrapper.h");
+    println!("cargo:rerun-if-changed=guard.c");
+    // Only C frames may lie between a setjmp and its longjmp, so the guard is C.
+    cc::Build::new().file("guard.c").include("/usr/include").std("c11").warnings(true).compile("blimpsim_guard");
     println!("cargo:rustc-link-lib=dylib=mujoco");
     // MuJoCo's GL loader looks up OSMesaGetProcAddress in the process, so
     // OSMesa must be linked even though libmujoco does not depend on it.

@@ -7,6 +7,29 @@
 
 include!(concat!(env!("OUT_DIR"), "/bindings.rs"));
 
+// guard.c: engine calls under a setjmp, so that `mju_error` comes back as a
+// return code instead of exiting or aborting the process.
+extern "C" {
+    /// Installs guard.c's `mju_user_error`; errors outside a guarded call go
+    /// to `fallback` (which must not return).
+    pub fn blimpsim_install_error_handler(fallback: Option<unsafe extern "C" fn(msg: *const std::os::raw::c_char)>);
+    /// Runs `f(m, d)`; 0, or 1 with MuJoCo's message in `msg` (NUL-terminated,
+    /// at most `cap` bytes) after an engine error, which leaves `d` to be reset.
+    pub fn blimpsim_guarded(
+        f: Option<unsafe extern "C" fn(m: *const mjModel, d: *mut mjData)>,
+        m: *const mjModel,
+        d: *mut mjData,
+        msg: *mut std::os::raw::c_char,
+        cap: std::os::raw::c_int,
+    ) -> std::os::raw::c_int;
+    /// `mj_makeData(m)` under the guard: NULL with the message after an engine error.
+    pub fn blimpsim_guarded_make_data(
+        m: *const mjModel,
+        msg: *mut std::os::raw::c_char,
+        cap: std::os::raw::c_int,
+    ) -> *mut mjData;
+}
+
 /// The MuJoCo version these bindings were generated for (`mj_version()`).
 pub const EXPECTED_MJ_VERSION: i32 = 222;
 

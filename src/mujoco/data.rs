@@ -66,9 +66,13 @@ unsafe fn raw_slice_mut<'a>(p: *mut f64, n: usize) -> &'a mut [f64] {
 impl Data {
     pub fn new(model: Arc<Model>) -> MjResult<Data> {
         install_handlers();
-        let ptr = unsafe { sys::mj_makeData(model.as_ptr()) };
+        let mut msg = [0 as std::os::raw::c_char; 1024];
+        let ptr = unsafe { sys::blimpsim_guarded_make_data(model.as_ptr(), msg.as_mut_ptr(), msg.len() as i32) };
         if ptr.is_null() {
-            return Err(MjError::Engine("mj_makeData returned NULL (out of memory?)".into()));
+            let message = unsafe { std::ffi::CStr::from_ptr(msg.as_ptr()) }.to_string_lossy().into_owned();
+            let message =
+                if message.is_empty() { "mj_makeData returned NULL (out of memory?)".into() } else { message };
+            return Err(MjError::Engine(format!("cannot allocate the simulation data: {message}")));
         }
         Ok(Data { ptr, model, warning_counts: [0; 4] })
     }
@@ -81,11 +85,22 @@ impl Data {
         unsafe { &*self.ptr }
     }
 
-    /// Runs one MuJoCo call, then turns a divergence reset into a Rust error.
-    /// An engine error (`mju_error`) never comes back here: the handler
-    /// aborts the process (see `error.rs` for why it cannot return).
-    fn guarded(&mut self, f: impl FnOnce(*const sys::mjModel, *mut sys::mjData)) -> MjResult<()> {
-        f(self.model.as_ptr(), self.ptr);
+    /// Runs one MuJoCo engine call under guard.c's `setjmp`, then turns a
+    /// divergence reset into a Rust error. An engine error (`mju_error`)
+    /// comes back as [`MjError::EngineFault`]; the data is reset first, since
+    /// the engine left its stack and arrays mid-computation.
+    fn guarded(&mut self, f: unsafe extern "C" fn(*const sys::mjModel, *mut sys::mjData)) -> MjResult<()> {
+        let mut msg = [0 as std::os::raw::c_char; 1024];
+        let time_s = self.time_s();
+        let failed = unsafe {
+            sys::blimpsim_guarded(Some(f), self.model.as_ptr(), self.ptr, msg.as_mut_ptr(), msg.len() as i32)
+        };
+        if failed != 0 {
+            let message = unsafe { std::ffi::CStr::from_ptr(msg.as_ptr()) }.to_string_lossy().into_owned();
+            self.reset();
+            let hint = super::error::engine_hint(&message);
+            return Err(MjError::EngineFault { time_s, message, hint });
+        }
         self.check_divergence()
     }
 
@@ -119,26 +134,26 @@ impl Data {
 
     /// Full step (mj_step).
     pub fn step(&mut self) -> MjResult<()> {
-        self.guarded(|m, d| unsafe { sys::mj_step(m, d) })
+        self.guarded(sys::mj_step)
     }
     /// First half of a step: position and velocity stages (mj_step1).
     pub fn step1(&mut self) -> MjResult<()> {
-        self.guarded(|m, d| unsafe { sys::mj_step1(m, d) })
+        self.guarded(sys::mj_step1)
     }
     /// Second half: actuation, acceleration, integration (mj_step2).
     pub fn step2(&mut self) -> MjResult<()> {
-        self.guarded(|m, d| unsafe { sys::mj_step2(m, d) })
+        self.guarded(sys::mj_step2)
     }
     pub fn forward(&mut self) -> MjResult<()> {
-        self.guarded(|m, d| unsafe { sys::mj_forward(m, d) })
+        self.guarded(sys::mj_forward)
     }
     /// Actuator forces into qfrc_actuator (needs step1/forward kinematics).
     pub fn fwd_actuation(&mut self) -> MjResult<()> {
-        self.guarded(|m, d| unsafe { sys::mj_fwdActuation(m, d) })
+        self.guarded(sys::mj_fwdActuation)
     }
     /// Smooth acceleration: fills qfrc_smooth and qacc_smooth.
     pub fn fwd_acceleration(&mut self) -> MjResult<()> {
-        self.guarded(|m, d| unsafe { sys::mj_fwdAcceleration(m, d) })
+        self.guarded(sys::mj_fwdAcceleration)
     }
 
     /// Resets to the model's default state (clears divergence counters).

@@ -8,25 +8,18 @@
 //! The error handler does not return: MuJoCo documents `mju_error` as "does
 //! not return to caller", and the engine code after it relies on that (for
 //! example `mj_stackAlloc` goes on to hand out memory past the end of the
-//! stack). Returning would leave safe Rust reading and writing out of bounds.
-//! The two ways out that do not return are unwinding and aborting:
-//! - unwinding a Rust panic (`extern "C-unwind"`) through MuJoCo's C frames
-//!   is undefined behaviour: the Rust reference lists "calling a Rust extern
-//!   function that unwinds from code that does not support unwinding, such as
-//!   code compiled with GCC or Clang using -fno-exceptions", and MuJoCo's C
-//!   engine is ordinary C that promises no unwinding support (C code compiled
-//!   without -fexceptions is the "C" ABI, not "C-unwind", in the words of the
-//!   C-unwind RFC discussion). MuJoCo's own Python bindings say the same
-//!   of C++ exceptions ("undefined behavior since there'd be no guarantee that
-//!   C++ can unwind the stack correctly through the C functions") and
-//!   `longjmp` out of the handler to a `setjmp` taken in C++ instead;
-//! - `setjmp` cannot be taken soundly from Rust, so a recoverable error would
-//!   need a C shim around every entry point (a possible follow-up).
-//!
-//! So the handler prints MuJoCo's message with a clear prefix and aborts the
-//! process: nothing runs on the corrupted engine state. (During `mj_loadXML`
-//! MuJoCo's compiler installs its own throwing handler, so compile-time
-//! errors still come back as a [`MjError::Load`].)
+//! stack). Unwinding a Rust panic (`extern "C-unwind"`) through MuJoCo's C
+//! frames is undefined behaviour (MuJoCo's C engine promises no unwinding
+//! support; its own Python bindings say the same of C++ exceptions and
+//! `longjmp` out of the handler to a `setjmp` taken just outside the engine
+//! call). blimpsim does that in C: `mujoco-sys/guard.c` installs the
+//! handler and runs each engine call of [`crate::mujoco::Data`] under a
+//! `setjmp`, so only MuJoCo's frames are skipped, and the call returns
+//! [`MjError::EngineFault`] with the engine's message after the data is
+//! reset. An error outside a guarded call (MuJoCo's renderer, say) has no
+//! way back: the fallback below prints it with a clear prefix and aborts.
+//! (During `mj_loadXML` MuJoCo's compiler installs its own throwing
+//! handler, so compile-time errors come back as a [`MjError::Load`].)
 
 use std::cell::RefCell;
 use std::ffi::CStr;
@@ -40,6 +33,8 @@ pub enum MjError {
     Load { path: PathBuf, message: String },
     #[error("MuJoCo error: {0}")]
     Engine(String),
+    #[error("MuJoCo engine error at t = {time_s:.4} s: {message} (the simulation state was reset{hint})")]
+    EngineFault { time_s: f64, message: String, hint: &'static str },
     #[error("simulation diverged at t = {time_s:.4} s: {warning} (MuJoCo reset the state)")]
     Diverged { time_s: f64, warning: String },
     #[error("no {kind} named '{name}' in the model")]
@@ -54,7 +49,8 @@ thread_local! {
     static WARNINGS: RefCell<Vec<String>> = const { RefCell::new(Vec::new()) };
 }
 
-/// The prefix of the line printed before an engine error aborts the process.
+/// The prefix of the line printed before an engine error outside a guarded
+/// call aborts the process.
 pub const FATAL_PREFIX: &str = "blimpsim: fatal MuJoCo engine error";
 
 unsafe extern "C" fn abort_on_error(msg: *const c_char) {
@@ -90,9 +86,18 @@ static INSTALL: Once = Once::new();
 /// constructor in this module, so users never need to call it.
 pub(crate) fn install_handlers() {
     INSTALL.call_once(|| unsafe {
-        mujoco_sys::mju_user_error = Some(abort_on_error);
+        mujoco_sys::blimpsim_install_error_handler(Some(abort_on_error));
         mujoco_sys::mju_user_warning = Some(record_warning);
     });
+}
+
+/// What a user can do about an engine error's message.
+pub(crate) fn engine_hint(message: &str) -> &'static str {
+    if message.contains("Stack overflow") || message.contains("stack") {
+        "; the model's <size nstack=...> is too small for this state: raise it"
+    } else {
+        ""
+    }
 }
 
 /// Takes the warnings MuJoCo printed on this thread since the last call.

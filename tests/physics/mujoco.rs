@@ -211,40 +211,52 @@ fn stack_overflow_while_compiling_is_a_load_error() {
     assert!(err.to_string().contains("Stack overflow"), "{err}");
 }
 
-const CHILD_ENV: &str = "BLIMPSIM_ENGINE_ERROR_CHILD";
-
-/// Run by `engine_error_aborts_with_a_clear_message` in a child process.
+/// An engine error in a step (`mju_error`: here the solver's stack
+/// overflowing once the boxes touch) comes back as an error naming the
+/// cause and the fix, with the state reset, instead of ending the process
+/// (MuJoCo's default handler calls `exit`).
 #[test]
-#[ignore = "run as a child process by engine_error_aborts_with_a_clear_message"]
-fn engine_error_child() {
-    if std::env::var_os(CHILD_ENV).is_none() {
-        return;
-    }
+fn engine_error_in_a_step_is_an_error_and_the_data_stays_usable() {
     let m = Arc::new(Model::from_xml_str(&stacked_boxes(700), "tiny-stack").expect("loads"));
     let mut d = Data::new(m).unwrap();
-    println!("loaded");
-    for _ in 0..100 {
-        let _ = d.step();
+    let mut fault = None;
+    for k in 0..200 {
+        match d.step() {
+            Ok(()) => {}
+            Err(e) => {
+                fault = Some((k, e));
+                break;
+            }
+        }
     }
-    println!("returned from MuJoCo after an engine error");
+    let (k, e) = fault.expect("the contacts overflow a 700-word stack within 200 steps");
+    assert!(k > 0, "the first steps, before contact, fit the stack");
+    assert!(matches!(e, MjError::EngineFault { .. }), "{e:?}");
+    let text = e.to_string();
+    assert!(text.contains("Stack overflow") || text.contains("stack"), "{text}");
+    assert!(text.contains("nstack"), "the message suggests the fix: {text}");
+    assert_eq!(d.time_s(), 0.0, "the data was reset");
+    // The reset data steps again as the fresh one did: the same steps fit.
+    for _ in 0..k {
+        d.step().expect("the steps before contact fit the stack after the reset");
+    }
 }
 
+/// Several threads fail independently: each thread's guard catches its own
+/// engine's error.
 #[test]
-fn engine_error_aborts_with_a_clear_message() {
-    let out = std::process::Command::new(std::env::current_exe().unwrap())
-        .args(["--exact", "mujoco::engine_error_child", "--ignored", "--nocapture", "--test-threads=1"])
-        .env(CHILD_ENV, "1")
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stdout.contains("loaded"), "the model must load; stdout: {stdout}\nstderr: {stderr}");
-    assert!(!stdout.contains("returned from MuJoCo"), "{stdout}");
-    let line = stderr.lines().find(|l| l.starts_with(blimpsim::mujoco::FATAL_PREFIX));
-    let line = line.unwrap_or_else(|| panic!("no fatal line in stderr: {stderr}"));
-    assert!(line.contains("Stack overflow"), "{line}");
-    assert!(stderr.contains("nstack"), "the message suggests the fix: {stderr}");
-    assert!(!out.status.success());
-    use std::os::unix::process::ExitStatusExt;
-    assert_eq!(out.status.signal(), Some(6), "SIGABRT expected, got {:?}", out.status);
+fn engine_errors_on_worker_threads_come_back_to_each_thread() {
+    let m = Arc::new(Model::from_xml_str(&stacked_boxes(700), "tiny-stack").expect("loads"));
+    let handles: Vec<_> = (0..3)
+        .map(|_| {
+            let m = m.clone();
+            std::thread::spawn(move || {
+                let mut d = Data::new(m).unwrap();
+                (0..200).find_map(|_| d.step().err()).map(|e| matches!(e, MjError::EngineFault { .. }))
+            })
+        })
+        .collect();
+    for h in handles {
+        assert_eq!(h.join().unwrap(), Some(true));
+    }
 }

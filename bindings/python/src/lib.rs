@@ -2,11 +2,10 @@
 //! package: environments ([`env::Env`], [`vector::VecEnv`]), the renderer,
 //! the exceptions and the native figures the Python benchmark compares with.
 //!
-//! A MuJoCo engine error (`mju_error`, e.g. a custom MJCF whose
-//! `<size nstack>` is too small) aborts the process, interpreter included,
-//! as it aborts the CLI: MuJoCo's state is invalid after it and unwinding
-//! through its C frames is undefined behaviour (`blimpsim::mujoco::error`).
-//! Everything else is a Python exception.
+//! A MuJoCo engine error in a step (`mju_error`, e.g. a custom MJCF whose
+//! `<size nstack>` is too small) comes back from the core as an error
+//! (`blimpsim::mujoco::error`) and is raised as `SimulationError`; no
+//! input from Python ends the interpreter.
 
 use pyo3::prelude::*;
 

@@ -8,8 +8,8 @@ Importing the package registers, in the ``blimpsim/`` namespace:
 
 each with a native vector env (``gymnasium.make_vec`` or
 :func:`blimpsim.make_vec`). The simulation is the Rust core's (MuJoCo 2.2.2,
-the H-infinity and PID base controllers); a MuJoCo engine error aborts the
-process, as it aborts the CLI (see ``blimpsim._core``)::
+the H-infinity and PID base controllers); a MuJoCo engine error in a step
+raises :class:`blimpsim.SimulationError` with MuJoCo's message::
 
     import gymnasium as gym
     import blimpsim  # noqa: F401  (registers the envs)
