@@ -13,7 +13,8 @@
 //!   batched step of 7 environments on tch, the figure
 //!   `crate::policy::bench` measures in plain Rust on the same inputs.
 
-use super::ppo::{Ppo, PpoConfig, RunInfo};
+use super::buffer::Buffer;
+use super::ppo::{Ppo, PpoConfig, PpoError, RunInfo};
 use crate::env::api::Env;
 use crate::env::vector::VecEnv;
 use crate::env::EnvKind;
@@ -91,7 +92,7 @@ pub fn tch_forward_us(rounds: usize) -> Result<f64, super::PpoError> {
     let (meta, tensors) = super::checkpoint::read_checkpoint(&file)?;
     let cfg = PpoConfig::from_toml_str(EnvKind::Blimp, &meta.config_toml, &file.display().to_string())?;
     let shape = cfg.actor_shape(meta.run.obs_dim, meta.run.act_dim);
-    let flat = tensors.iter().find(|(k, _)| k == "actor").map(|(_, t)| super::ppo::to_f32(t)).unwrap_or_default();
+    let flat = tensors.iter().find(|(k, _)| k == "actor").map(|(_, t)| super::buffer::to_f32(t)).unwrap_or_default();
     let net = super::nets::Net::from_flat(shape.clone(), &flat)
         .map_err(|message| super::PpoError::Checkpoint { path: file.display().to_string(), message })?;
     let (d, hn) = (shape.input, shape.lstm);
@@ -135,4 +136,47 @@ pub fn figures<E: Env + 'static>(
         ("ppo_update_2threads_samples_per_s", upd2, "samples/s"),
         ("policy_forward_tch_us", forward_us, "us/step"),
     ])
+}
+
+impl Ppo {
+    /// Times `passes` update passes over `batches` minibatches of
+    /// `minibatch` synthetic samples (no KL stop) with `threads` update
+    /// threads; returns (samples trained on, seconds).
+    pub fn bench_update(
+        &mut self,
+        minibatch: usize,
+        batches: usize,
+        passes: usize,
+        threads: usize,
+    ) -> Result<(usize, f64), PpoError> {
+        let m = minibatch * batches;
+        let (d, a, hp, hv) = (self.run.obs_dim, self.run.act_dim, self.cfg.actor_lstm, self.cfg.critic_lstm);
+        let wave = |n: usize, k: f32| (0..n).map(|i| (i as f32 * k).sin() * 0.5).collect::<Vec<f32>>();
+        let buf = Buffer {
+            obs: wave(m * d, 0.37),
+            h_pi: wave(m * hp, 0.11),
+            c_pi: wave(m * hp, 0.13),
+            h_v: wave(m * hv, 0.17),
+            c_v: wave(m * hv, 0.19),
+            actions: wave(m * a, 0.23),
+            logp: vec![-3.0; m],
+            values: vec![0.0; m],
+            rewards: vec![0.0; m],
+            next_values: vec![0.0; m],
+            episode_end: vec![false; m],
+        };
+        let adv: Vec<f64> = (0..m).map(|i| ((i as f64) * 0.7).sin()).collect();
+        let ret: Vec<f64> = (0..m).map(|i| ((i as f64) * 0.3).cos()).collect();
+        let saved = self.cfg.clone();
+        self.cfg.update_epochs = passes;
+        self.cfg.update_threads = threads;
+        self.cfg.minibatch_size = minibatch;
+        self.cfg.target_kl = f64::INFINITY;
+        self.cfg.recompute_advantages = false;
+        let t = std::time::Instant::now();
+        let r = self.update(&buf, adv, ret, 0);
+        let secs = t.elapsed().as_secs_f64();
+        self.cfg = saved;
+        r.map(|_| (m * passes, secs))
+    }
 }

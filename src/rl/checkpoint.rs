@@ -2,8 +2,10 @@
 //! moments, normaliser, metrics) in one libtorch file with a JSON `meta`
 //! entry, written atomically so a crash keeps the previous checkpoint.
 
-use super::nets::{Adam, Net};
-use super::ppo::{to_f32, EpochMetrics, ObsNormalizer, Ppo, PpoConfig, PpoError, RunInfo};
+use super::adam::Adam;
+use super::buffer::to_f32;
+use super::nets::Net;
+use super::ppo::{EpochMetrics, ObsNormalizer, Ppo, PpoConfig, PpoError, RunInfo};
 use crate::env::EnvKind;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};

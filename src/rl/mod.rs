@@ -2,18 +2,30 @@
 //! Acting needs none of it: trained policies run in plain Rust
 //! ([`crate::policy`]).
 //!
-//! - [`ppo`] - the config, GAE, the clipped loss, rollouts and updates
-//!   (one readable file, CleanRL style).
+//! - [`ppo`] - the algorithm in one readable file, CleanRL style: the config
+//!   with every hyperparameter and its default, rollouts, GAE, the clipped
+//!   loss and the update loop.
+//! - [`config`] - loading and checking a config; `acting` - the rollouts'
+//!   forward passes; [`buffer`] - recurrent
+//!   state and the rollout buffer; [`metrics`] - metrics.csv and the
+//!   update's sums; [`passes`] - the update's passes on one or two threads;
+//!   [`adam`] - the optimiser.
 //! - [`checkpoint`] - saving and restoring the full training state.
-//! - [`nets`] - the recurrent actor and critic, flat parameters, Adam.
+//! - [`nets`] - the recurrent actor and critic on flat parameters.
 //! - [`policy`] - writing the deployable policy file.
 //! - [`bench`] - the `blimpsim bench` PPO figures.
 //! - [`blas`] - which BLAS libtorch is running on.
 
+mod acting;
+pub mod adam;
 pub mod bench;
 pub mod blas;
+pub mod buffer;
 pub mod checkpoint;
+pub mod config;
+pub mod metrics;
 pub mod nets;
+mod passes;
 pub mod policy;
 pub mod ppo;
 

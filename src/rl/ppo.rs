@@ -34,24 +34,35 @@
 //! training state, and `--resume` continues exactly (saving and loading:
 //! [`super::checkpoint`]).
 //!
-//! Over 500 lines on purpose: CleanRL keeps one readable file per algorithm.
+//! The algorithm stays in this one file, as CleanRL keeps it; the machinery
+//! is beside it: [`super::config`] (loading and checking a config),
+//! [`super::buffer`] (recurrent state, rollout buffer), `acting` (the
+//! rollouts' forward passes: plain Rust, or libtorch for
+//! `rollout_forward = "libtorch"`), [`super::metrics`], `passes` (the
+//! update's passes on one or two threads), [`super::adam`],
+//! [`super::checkpoint`].
 
-use super::nets::{gaussian_log_prob, Adam, Net, NetShape};
-use crate::env::api::{splitmix64, Env, EnvError, Event};
+use super::adam::Adam;
+use super::buffer::{f32_tensor, to_f32, ActorData, Buffer, CriticData};
+use super::metrics::{explained_variance, mean, ActorStats, EpisodeTally, UpdateStats};
+use super::nets::{gaussian_log_prob, Net};
+use crate::env::api::{splitmix64, Env, Event};
 use crate::env::blimp_task::RewardVariant;
 use crate::env::vector::VecEnv;
 use crate::env::EnvKind;
-use crate::policy::{Network, Scratch};
+use crate::policy::Network;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
-use std::path::Path;
 use tch::{Kind, Tensor};
 
-// Checkpoints live in `rl::checkpoint`; re-exported so `rl::ppo::...` paths keep working.
+// The machinery beside the algorithm, re-exported so `rl::ppo::...` paths keep working.
+pub use super::buffer::{PolicyStep, Recurrent};
 pub use super::checkpoint::{read_checkpoint, write_atomically, CheckpointMeta, CHECKPOINT_FORMAT};
+pub use super::config::PpoError;
+pub use super::metrics::EpochMetrics;
 // Torch-free types that acting and the sweep configs share with training.
 pub use crate::env::blimp_task::TrainingConditions;
 pub use crate::policy::{ObsNormalizer, RunInfo};
@@ -148,22 +159,6 @@ pub struct PpoConfig {
     pub update_threads: usize,
 }
 
-#[derive(Debug, thiserror::Error)]
-pub enum PpoError {
-    #[error("config {path}: {message}")]
-    Config { path: String, message: String },
-    #[error("checkpoint {path}: {message}")]
-    Checkpoint { path: String, message: String },
-    #[error("cannot resume {dir}: {message}")]
-    Resume { dir: String, message: String },
-    #[error("{what} {path}: {source}")]
-    Io { what: &'static str, path: String, source: std::io::Error },
-    #[error(transparent)]
-    Env(#[from] EnvError),
-    #[error("torch: {0}")]
-    Torch(#[from] tch::TchError),
-}
-
 impl PpoConfig {
     /// The paper's table.
     pub fn paper(env: EnvKind) -> Self {
@@ -233,127 +228,6 @@ impl PpoConfig {
             ..Self::paper(env)
         }
     }
-
-    /// Parses a TOML file's text: `preset` picks the defaults, every other
-    /// key overrides one; unknown keys are an error.
-    pub fn from_toml_str(env: EnvKind, text: &str, path: &str) -> Result<Self, PpoError> {
-        let err = |message: String| PpoError::Config { path: path.to_string(), message };
-        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| err(e.to_string()))?;
-        let base = match table.get("preset") {
-            None => Self::paper(env),
-            Some(toml::Value::String(s)) if s == "paper" => Self::paper(env),
-            Some(toml::Value::String(s)) if s == "original" => Self::original(env),
-            Some(v) => return Err(err(format!("preset = {v}: expected \"paper\" or \"original\""))),
-        };
-        let mut merged = toml::Table::try_from(&base).map_err(|e| err(e.to_string()))?;
-        for (k, v) in table {
-            merged.insert(k, v);
-        }
-        let cfg: Self = merged.try_into().map_err(|e: toml::de::Error| err(e.message().to_string()))?;
-        cfg.validate().map_err(err)?;
-        Ok(cfg)
-    }
-
-    pub fn load(env: EnvKind, path: &Path) -> Result<Self, PpoError> {
-        let text = std::fs::read_to_string(path).map_err(|source| PpoError::Io {
-            what: "reading config",
-            path: path.display().to_string(),
-            source,
-        })?;
-        Self::from_toml_str(env, &text, &path.display().to_string())
-    }
-
-    pub fn to_toml(&self) -> String {
-        toml::to_string(self).unwrap_or_default()
-    }
-
-    pub fn validate(&self) -> Result<(), String> {
-        let pos = |v: f64, n: &str| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(format!("{n} must be positive, got {v}"))
-            }
-        };
-        pos(self.pi_lr, "pi_lr")?;
-        pos(self.v_lr, "v_lr")?;
-        pos(self.lr_final, "lr_final")?;
-        pos(self.clip_coef, "clip_coef")?;
-        pos(self.max_grad_norm, "max_grad_norm")?;
-        pos(self.envelope_m, "envelope_m")?;
-        if !self.agreement_bonus.is_finite() {
-            return Err(format!("agreement_bonus = {}: must be finite", self.agreement_bonus));
-        }
-        if !(self.training_thrust_max > 0.0 && self.training_thrust_max <= 1.0) {
-            return Err(format!("training_thrust_max = {}: expected a value in (0, 1]", self.training_thrust_max));
-        }
-        if !(0.0..=1.0).contains(&self.gamma) || !(0.0..=1.0).contains(&self.gae_lambda) {
-            return Err("gamma and gae_lambda must be in [0, 1]".into());
-        }
-        if self.target_kl.is_nan() || self.target_kl <= 0.0 || self.kl_factor.is_nan() || self.kl_factor <= 0.0 {
-            return Err("target_kl and kl_factor must be positive (inf disables the stop)".into());
-        }
-        if self.num_envs == 0 || self.epoch_steps == 0 || self.update_epochs == 0 || self.minibatch_size == 0 {
-            return Err("num_envs, epoch_steps, update_epochs and minibatch_size must be at least 1".into());
-        }
-        if self.steps_per_env < self.epoch_steps as u64 {
-            return Err(format!(
-                "steps_per_env {} is less than one epoch ({} steps)",
-                self.steps_per_env, self.epoch_steps
-            ));
-        }
-        if self.actor_lstm == 0
-            || self.critic_lstm == 0
-            || self.actor_hidden.contains(&0)
-            || self.critic_hidden.contains(&0)
-        {
-            return Err("network sizes must be at least 1".into());
-        }
-        if !self.failure_penalty.is_finite() || !self.ent_coef.is_finite() || !self.log_sigma_init.is_finite() {
-            return Err("failure_penalty, ent_coef and log_sigma_init must be finite".into());
-        }
-        if self.torch_threads == 0 {
-            return Err("torch_threads must be at least 1".into());
-        }
-        if !(1..=2).contains(&self.update_threads) {
-            return Err(format!("update_threads = {}: expected 1 or 2", self.update_threads));
-        }
-        Ok(())
-    }
-
-    pub fn epochs(&self) -> usize {
-        (self.steps_per_env / self.epoch_steps as u64) as usize
-    }
-
-    /// Learning rate of `epoch` (0-based) decaying geometrically from `lr0`
-    /// to `lr_final` at the last epoch.
-    pub fn lr_at(&self, lr0: f64, epoch: usize) -> f64 {
-        let n = self.epochs();
-        if n <= 1 {
-            return lr0;
-        }
-        let decay = (self.lr_final / lr0).powf(1.0 / (n - 1) as f64);
-        lr0 * decay.powi(epoch as i32)
-    }
-
-    pub fn actor_shape(&self, obs_dim: usize, act_dim: usize) -> NetShape {
-        NetShape {
-            input: obs_dim,
-            lstm: self.actor_lstm,
-            hidden: self.actor_hidden.clone(),
-            output: act_dim,
-            log_sigma: true,
-        }
-    }
-    pub fn critic_shape(&self, obs_dim: usize) -> NetShape {
-        NetShape {
-            input: obs_dim,
-            lstm: self.critic_lstm,
-            hidden: self.critic_hidden.clone(),
-            output: 1,
-            log_sigma: false,
-        }
-    }
 }
 
 /// Generalised advantage estimation over one environment's trajectory.
@@ -395,58 +269,6 @@ pub fn clipped_surrogate(ratio: &Tensor, adv: &Tensor, clip: f64) -> (Tensor, Te
     (loss, frac)
 }
 
-/// One row of metrics.csv.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EpochMetrics {
-    pub epoch: usize,
-    pub steps: u64,
-    /// Mean return of the episodes that ended in the epoch (epoch-end cuts
-    /// included).
-    pub episode_return: f64,
-    pub mean_step_reward: f64,
-    /// Fraction of ended episodes with at least one waypoint hit / goal.
-    pub success_rate: f64,
-    pub hits: u64,
-    pub episodes: u64,
-    pub policy_loss: f64,
-    pub value_loss: f64,
-    pub approx_kl: f64,
-    pub entropy: f64,
-    pub clip_fraction: f64,
-    pub explained_variance: f64,
-    pub actor_steps: u64,
-    pub pi_lr: f64,
-    pub v_lr: f64,
-    /// Wall clock: the only column that differs between identical runs.
-    pub steps_per_s: f64,
-}
-
-impl EpochMetrics {
-    pub const HEADER: &'static str = "epoch,steps,return,mean_step_reward,success_rate,waypoint_hits,episodes,policy_loss,value_loss,approx_kl,entropy,clip_fraction,explained_variance,actor_steps,pi_lr,v_lr,steps_per_s";
-    pub fn csv_row(&self) -> String {
-        format!(
-            "{},{},{:.6},{:.6},{:.4},{},{},{:.6e},{:.6e},{:.6e},{:.6},{:.6},{:.6},{},{:.6e},{:.6e},{:.1}",
-            self.epoch,
-            self.steps,
-            self.episode_return,
-            self.mean_step_reward,
-            self.success_rate,
-            self.hits,
-            self.episodes,
-            self.policy_loss,
-            self.value_loss,
-            self.approx_kl,
-            self.entropy,
-            self.clip_fraction,
-            self.explained_variance,
-            self.actor_steps,
-            self.pi_lr,
-            self.v_lr,
-            self.steps_per_s
-        )
-    }
-}
-
 /// The learner: networks, optimisers, normaliser and run state.
 pub struct Ppo {
     pub cfg: PpoConfig,
@@ -457,76 +279,14 @@ pub struct Ppo {
     pub critic_opt: Adam,
     /// The networks' parameters in plain Rust for the rollouts, copied
     /// after every update ([`Ppo::refresh_acting_copies`]).
-    actor_act: Network,
-    critic_act: Network,
+    pub(super) actor_act: Network,
+    pub(super) critic_act: Network,
     pub normalizer: Option<ObsNormalizer>,
     pub epochs_done: usize,
     pub metrics: Vec<EpochMetrics>,
     pub sim_s: f64,
     pub update_s: f64,
     pub wall_s: f64,
-}
-
-/// Per-environment recurrent state of both networks.
-pub struct Recurrent {
-    n: usize,
-    pub h_pi: Vec<f32>,
-    pub c_pi: Vec<f32>,
-    pub h_v: Vec<f32>,
-    pub c_v: Vec<f32>,
-    scratch: Scratch,
-}
-
-impl Recurrent {
-    /// Zeroes the state of environment `e` only (its episode ended).
-    pub fn reset_env(&mut self, e: usize) {
-        let hp = self.h_pi.len() / self.envs();
-        let hv = self.h_v.len() / self.envs();
-        self.h_pi[e * hp..(e + 1) * hp].fill(0.0);
-        self.c_pi[e * hp..(e + 1) * hp].fill(0.0);
-        self.h_v[e * hv..(e + 1) * hv].fill(0.0);
-        self.c_v[e * hv..(e + 1) * hv].fill(0.0);
-    }
-    fn envs(&self) -> usize {
-        self.n.max(1)
-    }
-}
-
-/// The rollout buffer, step-major: index t * num_envs + e.
-#[derive(Default)]
-struct Buffer {
-    obs: Vec<f32>,
-    h_pi: Vec<f32>,
-    c_pi: Vec<f32>,
-    h_v: Vec<f32>,
-    c_v: Vec<f32>,
-    actions: Vec<f32>,
-    logp: Vec<f64>,
-    values: Vec<f64>,
-    rewards: Vec<f64>,
-    next_values: Vec<f64>,
-    episode_end: Vec<bool>,
-}
-
-fn tensor2(v: &[f32], cols: usize) -> Tensor {
-    Tensor::of_slice(v).view([(v.len() / cols.max(1)) as i64, cols as i64])
-}
-
-pub(super) fn to_f32(t: &Tensor) -> Vec<f32> {
-    Vec::<f32>::from(&t.contiguous())
-}
-
-/// A network's parameters as the plain-Rust network that acts with them.
-fn acting_copy(net: &Net) -> Network {
-    Network::from_flat(net.shape.clone(), &net.to_vec()).expect("a network's own shape")
-}
-
-/// Output of one batched policy evaluation.
-pub struct PolicyStep {
-    pub actions: Vec<Vec<f64>>,
-    pub mean: Vec<f32>,
-    pub logp: Vec<f64>,
-    pub values: Vec<f64>,
 }
 
 impl Ppo {
@@ -545,7 +305,7 @@ impl Ppo {
         let actor_opt = Adam::new(actor.shape.num_params());
         let critic_opt = Adam::new(critic.shape.num_params());
         let normalizer = cfg.normalize_observations.then(|| ObsNormalizer::new(run.obs_dim));
-        let (actor_act, critic_act) = (acting_copy(&actor), acting_copy(&critic));
+        let (actor_act, critic_act) = (super::acting::copy(&actor), super::acting::copy(&critic));
         Ok(Self {
             cfg,
             run,
@@ -565,33 +325,14 @@ impl Ppo {
     }
 
     pub fn zero_state(&self, n: usize) -> Recurrent {
-        Recurrent {
-            n,
-            h_pi: vec![0.0; n * self.cfg.actor_lstm],
-            c_pi: vec![0.0; n * self.cfg.actor_lstm],
-            h_v: vec![0.0; n * self.cfg.critic_lstm],
-            c_v: vec![0.0; n * self.cfg.critic_lstm],
-            scratch: Scratch::default(),
-        }
-    }
-
-    /// Copies the networks' current parameters into the plain-Rust
-    /// networks the rollouts act with (after an update or a restore).
-    pub fn refresh_acting_copies(&mut self) {
-        self.actor_act = acting_copy(&self.actor);
-        self.critic_act = acting_copy(&self.critic);
+        Recurrent::zeros(n, self.cfg.actor_lstm, self.cfg.critic_lstm)
     }
 
     /// Observations as the networks see them (normalised if configured).
     pub fn prepare_obs(&self, obs: &[Vec<f64>]) -> Vec<f32> {
-        let d = self.run.obs_dim;
-        let mut out = vec![0.0f32; obs.len() * d];
-        for (o, dst) in obs.iter().zip(out.chunks_mut(d)) {
-            match &self.normalizer {
-                Some(n) => n.apply(o, dst),
-                None => dst.iter_mut().zip(o).for_each(|(d, x)| *d = *x as f32),
-            }
-        }
+        let flat = obs.concat();
+        let mut out = vec![0.0f32; flat.len()];
+        crate::policy::prepare_obs(self.normalizer.as_ref(), &flat, self.run.obs_dim, &mut out);
         out
     }
 
@@ -600,16 +341,8 @@ impl Ppo {
     pub fn policy_step(&self, obs: &[f32], state: &mut Recurrent, rng: Option<&mut ChaCha8Rng>) -> PolicyStep {
         let a_dim = self.run.act_dim;
         let n = obs.len() / self.run.obs_dim;
-        let (mean, values) = match self.cfg.rollout_forward {
-            RolloutForward::Rust => {
-                let (mut mean, mut v) = (vec![0.0f32; n * a_dim], vec![0.0f32; n]);
-                self.actor_act.step(obs, &mut state.h_pi, &mut state.c_pi, &mut mean, &mut state.scratch);
-                self.critic_act.step(obs, &mut state.h_v, &mut state.c_v, &mut v, &mut state.scratch);
-                (mean, v.into_iter().map(f64::from).collect())
-            }
-            RolloutForward::Libtorch => self.libtorch_step(obs, state),
-        };
-        let log_sigma: Vec<f64> = self.actor_act.log_sigma().iter().map(|&x| f64::from(x)).collect();
+        let (mean, values) = self.forward(obs, state);
+        let log_sigma = self.log_sigma();
         let mut actions = Vec::with_capacity(n);
         let mut logp = Vec::with_capacity(n);
         let mut rng = rng;
@@ -631,39 +364,6 @@ impl Ppo {
             actions.push(a);
         }
         PolicyStep { actions, mean, logp, values }
-    }
-
-    /// (actor means, values) of a batch on libtorch, advancing `state`.
-    fn libtorch_step(&self, obs: &[f32], state: &mut Recurrent) -> (Vec<f32>, Vec<f64>) {
-        let n = obs.len() / self.run.obs_dim;
-        let (hp, hv) = (self.cfg.actor_lstm, self.cfg.critic_lstm);
-        tch::no_grad(|| {
-            let x = tensor2(obs, self.run.obs_dim);
-            let (mu, h, c) = self.actor.forward(&x, &tensor2(&state.h_pi, hp), &tensor2(&state.c_pi, hp));
-            let (v, h2, c2) = self.critic.forward(&x, &tensor2(&state.h_v, hv), &tensor2(&state.c_v, hv));
-            h.view([-1]).copy_data(&mut state.h_pi, n * hp);
-            c.view([-1]).copy_data(&mut state.c_pi, n * hp);
-            h2.view([-1]).copy_data(&mut state.h_v, n * hv);
-            c2.view([-1]).copy_data(&mut state.c_v, n * hv);
-            (to_f32(&mu), to_f32(&v).into_iter().map(f64::from).collect())
-        })
-    }
-
-    /// V of `obs` from the given recurrent critic state (no state update).
-    fn value_of(&self, obs: &[f32], h_v: &[f32], c_v: &[f32]) -> Vec<f64> {
-        if self.cfg.rollout_forward == RolloutForward::Rust {
-            let (mut h, mut c, mut v) = (h_v.to_vec(), c_v.to_vec(), vec![0.0f32; obs.len() / self.run.obs_dim]);
-            self.critic_act.step(obs, &mut h, &mut c, &mut v, &mut Scratch::default());
-            return v.into_iter().map(f64::from).collect();
-        }
-        tch::no_grad(|| {
-            let (v, _, _) = self.critic.forward(
-                &tensor2(obs, self.run.obs_dim),
-                &tensor2(h_v, self.cfg.critic_lstm),
-                &tensor2(c_v, self.cfg.critic_lstm),
-            );
-            to_f32(&v).into_iter().map(f64::from).collect()
-        })
     }
 
     fn epoch_rng(&self, epoch: usize, stream: u64) -> ChaCha8Rng {
@@ -688,7 +388,6 @@ impl Ppo {
                 message: format!("{} environments for a config of {}", n, self.cfg.num_envs),
             });
         }
-        let (d, a_dim) = (self.run.obs_dim, self.run.act_dim);
         let hv = self.cfg.critic_lstm;
         let t_len = self.cfg.epoch_steps;
         let mut rng = self.epoch_rng(epoch, 1);
@@ -700,9 +399,7 @@ impl Ppo {
         let mut obs = envs.reset(env_seed)?;
         sim_s += t0.elapsed().as_secs_f64();
         let mut state = self.zero_state(n);
-        let (mut ep_ret, mut ep_hit) = (vec![0.0; n], vec![false; n]);
-        let (mut returns, mut successes, mut hits) = (Vec::new(), 0u64, 0u64);
-        let mut reward_sum = 0.0;
+        let mut tally = EpisodeTally::new(n);
 
         for t in 0..t_len {
             if let Some(norm) = &mut self.normalizer {
@@ -730,23 +427,12 @@ impl Ppo {
             let mut boot_idx = Vec::new();
             for (e, r) in results.iter().enumerate() {
                 buf.rewards.push(r.reward);
-                reward_sum += r.reward;
-                ep_ret[e] += r.reward;
                 let hit =
                     r.info.events.iter().any(|ev| matches!(ev, Event::WaypointHit { .. } | Event::GoalReached { .. }));
-                if hit {
-                    hits += 1;
-                    ep_hit[e] = true;
-                }
                 let done = r.terminated || r.truncated;
+                tally.record(e, r.reward, hit, done || last);
                 buf.episode_end.push(done || last);
                 buf.next_values.push(0.0);
-                if done || last {
-                    returns.push(ep_ret[e]);
-                    successes += ep_hit[e] as u64;
-                    ep_ret[e] = 0.0;
-                    ep_hit[e] = false;
-                }
                 if (r.truncated && !r.terminated) || (last && !done) {
                     boot_idx.push(e);
                 }
@@ -794,11 +480,11 @@ impl Ppo {
         let m = EpochMetrics {
             epoch,
             steps: self.epochs_done as u64 * steps_epoch,
-            episode_return: mean(&returns),
-            mean_step_reward: reward_sum / steps_epoch as f64,
-            success_rate: successes as f64 / returns.len().max(1) as f64,
-            hits,
-            episodes: returns.len() as u64,
+            episode_return: mean(&tally.returns),
+            mean_step_reward: tally.reward_sum / steps_epoch as f64,
+            success_rate: tally.successes as f64 / tally.returns.len().max(1) as f64,
+            hits: tally.hits,
+            episodes: tally.returns.len() as u64,
             policy_loss: stats.policy_loss,
             value_loss: stats.value_loss,
             approx_kl: stats.approx_kl,
@@ -810,7 +496,6 @@ impl Ppo {
             v_lr: self.cfg.lr_at(self.cfg.v_lr, epoch),
             steps_per_s: steps_epoch as f64 / wall.max(1e-9),
         };
-        let _ = (d, a_dim);
         self.metrics.push(m.clone());
         Ok(m)
     }
@@ -835,30 +520,20 @@ impl Ppo {
         (adv, ret)
     }
 
-    /// The update passes. With `update_threads = 2` the actor's pass k runs
-    /// beside the critic's pass k + 1: the two networks share no parameters
-    /// and pass k of the actor only needs the advantages after critic pass
-    /// k, so every operation sees the same inputs in the same order as on
-    /// one thread and the parameters come out bit for bit the same (tested).
-    fn update(&mut self, buf: &Buffer, adv: Vec<f64>, ret: Vec<f64>, epoch: usize) -> Result<UpdateStats, PpoError> {
+    /// The update passes ([`super::passes`]: with `update_threads = 2` the
+    /// actor's pass k runs beside the critic's pass k + 1, with the same
+    /// numbers as on one thread).
+    pub(super) fn update(
+        &mut self,
+        buf: &Buffer,
+        adv: Vec<f64>,
+        ret: Vec<f64>,
+        epoch: usize,
+    ) -> Result<UpdateStats, PpoError> {
         let cfg = self.cfg.clone();
         let (d, a_dim, hp, hv) = (self.run.obs_dim, self.run.act_dim, cfg.actor_lstm, cfg.critic_lstm);
         let m = buf.rewards.len();
-        let f32s = |v: &[f64]| Tensor::of_slice(&v.iter().map(|&x| x as f32).collect::<Vec<_>>());
-        let critic_data = CriticData {
-            obs: tensor2(&buf.obs, d),
-            h: tensor2(&buf.h_v, hv),
-            c: tensor2(&buf.c_v, hv),
-            ret: f32s(&ret),
-        };
-        let mut actor_data = ActorData {
-            obs: tensor2(&buf.obs, d),
-            h: tensor2(&buf.h_pi, hp),
-            c: tensor2(&buf.c_pi, hp),
-            actions: tensor2(&buf.actions, a_dim),
-            logp_old: f32s(&buf.logp),
-            adv: f32s(&adv),
-        };
+        let (critic_data, actor_data) = buf.update_data(d, a_dim, hp, hv, &adv, &ret);
         let pi_lr = cfg.lr_at(cfg.pi_lr, epoch);
         let v_lr = cfg.lr_at(cfg.v_lr, epoch);
         if cfg.reset_optimizer_each_epoch {
@@ -874,46 +549,34 @@ impl Ppo {
                 order.clone()
             })
             .collect();
-        let (actor, actor_opt) = (&mut self.actor, &mut self.actor_opt);
-        let (critic, critic_opt) = (&mut self.critic, &mut self.critic_opt);
-        let mut value = (0.0, 0usize);
-        let mut pi = ActorStats::default();
-        let recompute = |critic: &Net, data: &CriticData, actor_data: &mut ActorData| {
-            let values = tch::no_grad(|| {
-                let (v, _, _) = critic.forward(&data.obs, &data.h, &data.c);
-                to_f32(&v).into_iter().map(f64::from).collect::<Vec<f64>>()
-            });
-            let (a, _) = Self::advantages(&cfg, buf, &values, cfg.num_envs);
-            actor_data.adv = f32s(&a);
+        let mut critic =
+            CriticSide { net: &mut self.critic, opt: &mut self.critic_opt, data: critic_data, loss: (0.0, 0) };
+        let mut actor = ActorSide {
+            net: &mut self.actor,
+            opt: &mut self.actor_opt,
+            data: actor_data,
+            stats: ActorStats::default(),
         };
-        // Critic pass k + 1 follows actor pass k on one thread and runs
-        // beside it on two; either way it comes after the advantages of pass k.
-        if let Some(first) = orders.first() {
-            critic_pass(critic, critic_opt, &critic_data, first, &cfg, v_lr, &mut value);
-        }
-        for (k, this_pass) in orders.iter().enumerate() {
-            if cfg.recompute_advantages {
-                recompute(critic, &critic_data, &mut actor_data);
-            }
-            let next = orders.get(k + 1);
-            if cfg.update_threads <= 1 {
-                actor_pass(actor, actor_opt, &actor_data, this_pass, &cfg, pi_lr, &mut pi);
-                if let Some(o) = next {
-                    critic_pass(critic, critic_opt, &critic_data, o, &cfg, v_lr, &mut value);
+        super::passes::run(
+            cfg.update_threads,
+            &orders,
+            &mut critic,
+            &mut actor,
+            |c, order| critic_pass(c.net, c.opt, &c.data, order, &cfg, v_lr, &mut c.loss),
+            |a, order| actor_pass(a.net, a.opt, &a.data, order, &cfg, pi_lr, &mut a.stats),
+            |c, a| {
+                if cfg.recompute_advantages {
+                    // The advantages with the critic as it is after its pass k.
+                    let values = tch::no_grad(|| {
+                        let (v, _, _) = c.net.forward(&c.data.obs, &c.data.h, &c.data.c);
+                        to_f32(&v).into_iter().map(f64::from).collect::<Vec<f64>>()
+                    });
+                    let (adv, _) = Self::advantages(&cfg, buf, &values, cfg.num_envs);
+                    a.data.adv = f32_tensor(&adv);
                 }
-                continue;
-            }
-            std::thread::scope(|scope| {
-                // The actor's data goes over as `&mut`: a tch Tensor is Send but not Sync.
-                let (data, cfg_ref, pi_ref) = (&mut actor_data, &cfg, &mut pi);
-                let (actor, actor_opt) = (&mut *actor, &mut *actor_opt);
-                let worker = scope.spawn(move || actor_pass(actor, actor_opt, data, this_pass, cfg_ref, pi_lr, pi_ref));
-                if let Some(o) = next {
-                    critic_pass(critic, critic_opt, &critic_data, o, &cfg, v_lr, &mut value);
-                }
-                worker.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-            });
-        }
+            },
+        );
+        let (value, pi) = (critic.loss, actor.stats);
         self.refresh_acting_copies();
         let k = pi.steps.max(1) as f64;
         Ok(UpdateStats {
@@ -925,79 +588,23 @@ impl Ppo {
             actor_steps: pi.steps as u64,
         })
     }
-
-    /// Times `passes` update passes over `batches` minibatches of
-    /// `minibatch` synthetic samples (no KL stop) with `threads` update
-    /// threads; returns (samples trained on, seconds).
-    pub fn bench_update(
-        &mut self,
-        minibatch: usize,
-        batches: usize,
-        passes: usize,
-        threads: usize,
-    ) -> Result<(usize, f64), PpoError> {
-        let m = minibatch * batches;
-        let (d, a, hp, hv) = (self.run.obs_dim, self.run.act_dim, self.cfg.actor_lstm, self.cfg.critic_lstm);
-        let wave = |n: usize, k: f32| (0..n).map(|i| (i as f32 * k).sin() * 0.5).collect::<Vec<f32>>();
-        let buf = Buffer {
-            obs: wave(m * d, 0.37),
-            h_pi: wave(m * hp, 0.11),
-            c_pi: wave(m * hp, 0.13),
-            h_v: wave(m * hv, 0.17),
-            c_v: wave(m * hv, 0.19),
-            actions: wave(m * a, 0.23),
-            logp: vec![-3.0; m],
-            values: vec![0.0; m],
-            rewards: vec![0.0; m],
-            next_values: vec![0.0; m],
-            episode_end: vec![false; m],
-        };
-        let adv: Vec<f64> = (0..m).map(|i| ((i as f64) * 0.7).sin()).collect();
-        let ret: Vec<f64> = (0..m).map(|i| ((i as f64) * 0.3).cos()).collect();
-        let saved = self.cfg.clone();
-        self.cfg.update_epochs = passes;
-        self.cfg.update_threads = threads;
-        self.cfg.minibatch_size = minibatch;
-        self.cfg.target_kl = f64::INFINITY;
-        self.cfg.recompute_advantages = false;
-        let t = std::time::Instant::now();
-        let r = self.update(&buf, adv, ret, 0);
-        let secs = t.elapsed().as_secs_f64();
-        self.cfg = saved;
-        r.map(|_| (m * passes, secs))
-    }
 }
 
-/// The critic's inputs to the update, read only by the thread training it.
-struct CriticData {
-    obs: Tensor,
-    h: Tensor,
-    c: Tensor,
-    ret: Tensor,
+/// The critic's share of an update: its network, optimiser, inputs and
+/// (loss sum, steps).
+struct CriticSide<'a> {
+    net: &'a mut Net,
+    opt: &'a mut Adam,
+    data: CriticData,
+    loss: (f64, usize),
 }
 
-/// The actor's inputs to the update (`adv` is rewritten between passes
-/// when `recompute_advantages` is on).
-struct ActorData {
-    obs: Tensor,
-    h: Tensor,
-    c: Tensor,
-    actions: Tensor,
-    logp_old: Tensor,
-    adv: Tensor,
-}
-
-/// The actor's running sums over an epoch's update.
-#[derive(Default)]
-struct ActorStats {
-    policy_loss: f64,
-    approx_kl: f64,
-    entropy: f64,
-    clip_fraction: f64,
-    approx_kl_last: f64,
-    steps: usize,
-    /// The KL stop fired: no more actor steps this epoch.
-    stopped: bool,
+/// The actor's share of an update, handed to the second thread whole.
+struct ActorSide<'a> {
+    net: &'a mut Net,
+    opt: &'a mut Adam,
+    data: ActorData,
+    stats: ActorStats,
 }
 
 /// One pass of value regression over the minibatches of `order`; adds
@@ -1070,38 +677,5 @@ fn actor_pass(
         s.clip_fraction += clip_frac.double_value(&[]);
         s.approx_kl_last = kl;
         s.steps += 1;
-    }
-}
-
-#[derive(Default)]
-struct UpdateStats {
-    policy_loss: f64,
-    value_loss: f64,
-    approx_kl: f64,
-    entropy: f64,
-    clip_fraction: f64,
-    actor_steps: u64,
-}
-
-fn mean(v: &[f64]) -> f64 {
-    if v.is_empty() {
-        f64::NAN
-    } else {
-        v.iter().sum::<f64>() / v.len() as f64
-    }
-}
-
-/// 1 - Var(returns - values) / Var(returns).
-pub fn explained_variance(values: &[f64], returns: &[f64]) -> f64 {
-    let var = |x: &[f64]| {
-        let m = mean(x);
-        x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / x.len().max(1) as f64
-    };
-    let diff: Vec<f64> = returns.iter().zip(values).map(|(r, v)| r - v).collect();
-    let vr = var(returns);
-    if vr == 0.0 {
-        f64::NAN
-    } else {
-        1.0 - var(&diff) / vr
     }
 }

@@ -335,7 +335,7 @@ fn a_short_turtle_run_improves_its_return() {
 
 #[test]
 fn flat_adam_matches_libtorch_adam_and_clips_the_gradient_norm() {
-    use blimpsim::rl::nets::Adam;
+    use blimpsim::rl::adam::Adam;
     use tch::nn::{self, OptimizerConfig};
     // Minimise sum((p - t)^2 * w) with both optimisers from the same start.
     let start = [0.3f32, -1.2, 2.0, 0.05, -0.7];
@@ -376,7 +376,7 @@ fn flat_adam_matches_libtorch_adam_and_clips_the_gradient_norm() {
 /// and the parameter itself ends where plain Adam leaves it.
 #[test]
 fn adam_moments_of_a_stopped_gradient_flush_to_zero() {
-    use blimpsim::rl::nets::{Adam, ADAM_BETAS};
+    use blimpsim::rl::adam::{Adam, ADAM_BETAS};
     let mut flat = Tensor::of_slice(&[0.5f32, -0.25]);
     let mut adam = Adam::new(2);
     let mut grad = Tensor::of_slice(&[1e-3f32, 2e-3]);
