@@ -16,3 +16,4 @@ pub mod policy;
 pub mod render;
 #[cfg(feature = "rl")]
 pub mod rl;
+pub mod text;

@@ -14,7 +14,6 @@ mod train;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
-use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -30,9 +29,9 @@ enum TrainCommand {
     Train(args::TrainArgs),
     /// Measure the PPO figures on libtorch: networks, rollout, the actor's forward pass.
     Bench {
-        /// MJCF model file [default: the bundled models/blimp.xml].
-        #[arg(long)]
-        model: Option<PathBuf>,
+        /// Plant: physical (the default), gazebo or an MJCF model file; `--model` is an alias.
+        #[arg(long = "plant", alias = "model", value_name = "PLANT")]
+        model: Option<blimpsim::physics::plant::PlantSpec>,
         /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,

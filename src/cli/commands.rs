@@ -71,6 +71,7 @@ pub fn fly(args: FlyArgs) -> Result<()> {
         model: model_path(args.model),
         protocol: args.protocol,
         steps: args.steps,
+        start_pose: None,
     };
     let command_line: Vec<String> = std::env::args().collect();
     let render_opts = match &args.render {
@@ -171,7 +172,7 @@ pub fn sweep(args: SweepArgs) -> Result<()> {
             let (Some(config), Some(out)) = (args.config, args.out) else {
                 anyhow::bail!("sweep needs CONFIG.toml and --out DIR");
             };
-            let mut plan = sweep::config::Sweep::load(&config, args.trials)?;
+            let mut plan = sweep::config::Sweep::load_on(&config, args.trials, args.plant.as_ref())?;
             if let Some(ControllerNames(names)) = &args.controllers {
                 sweep::restrict(&mut plan, names)?;
             }

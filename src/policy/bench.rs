@@ -1,5 +1,5 @@
 //! The forward-pass figure of `blimpsim bench`: the bundled blimp actor
-//! (`models/policies/blimp-hinf-ppo`, a 64-unit LSTM and three 64-unit
+//! (`models/policies/physical-blimp-hinf-ppo`, a 64-unit LSTM and three 64-unit
 //! layers) for one batched step of [`ROWS`] environments, the paper's
 //! N_env, here in plain Rust; `rl::bench` times the same inputs on tch.
 
@@ -13,7 +13,7 @@ pub const STEPS: usize = 2000;
 
 /// The bundled policy the figure is measured on.
 pub fn bundled() -> Result<Policy, PolicyError> {
-    Policy::load(&default_policy_dir("blimp-hinf-ppo"))
+    Policy::load(&default_policy_dir("physical-blimp-hinf-ppo"))
 }
 
 /// The observations of step `t`: [ROWS x dim] values in [-1, 1], different

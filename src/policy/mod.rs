@@ -289,7 +289,7 @@ mod tests {
 
     #[test]
     fn bundled_policies_load_with_their_shapes() {
-        for (name, obs, act, lstm) in [("blimp-hinf-ppo", 8, 4, 64), ("turtle-ppo", 5, 2, 24)] {
+        for (name, obs, act, lstm) in [("physical-blimp-hinf-ppo", 8, 4, 64), ("turtle-ppo", 5, 2, 24)] {
             let p = Policy::load(&default_policy_dir(name)).unwrap();
             assert_eq!((p.obs_dim(), p.act_dim(), p.actor().shape().lstm), (obs, act, lstm), "{name}");
             let mut agent = PolicyAgent::new(Arc::new(p));
@@ -350,7 +350,7 @@ mod tests {
     /// The batched forward pass gives each row what the row alone gives.
     #[test]
     fn a_batch_acts_as_its_rows_alone() {
-        let policy = Policy::load(&default_policy_dir("blimp-pid-ppo")).unwrap();
+        let policy = Policy::load(&default_policy_dir("physical-blimp-pid-ppo")).unwrap();
         let d = policy.obs_dim();
         let rows = 3;
         let mut batch_state = policy.zero_state(rows);

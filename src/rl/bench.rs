@@ -88,7 +88,7 @@ pub fn rollout_rate<E: Env + 'static>(envs: &mut VecEnv<E>, steps: usize, seed: 
 /// copied back as a rollout does), best of `rounds`.
 pub fn tch_forward_us(rounds: usize) -> Result<f64, super::PpoError> {
     use crate::policy::bench::{inputs, ROWS, STEPS};
-    let file = crate::policy::default_policy_dir("blimp-hinf-ppo").join(crate::policy::POLICY_FILE);
+    let file = crate::policy::default_policy_dir("physical-blimp-hinf-ppo").join(crate::policy::POLICY_FILE);
     let (meta, tensors) = super::checkpoint::read_checkpoint(&file)?;
     let cfg = PpoConfig::from_toml_str(EnvKind::Blimp, &meta.config_toml, &file.display().to_string())?;
     let shape = cfg.actor_shape(meta.run.obs_dim, meta.run.act_dim);

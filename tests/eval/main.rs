@@ -8,5 +8,7 @@ mod common;
 mod coil;
 mod fly;
 mod identify;
+mod plants;
 mod render;
+mod slurm;
 mod sweep;

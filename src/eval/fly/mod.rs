@@ -5,7 +5,7 @@ use crate::env::api::{Env, EnvError, Event, StepResult};
 use crate::env::blimp::{
     blimp_nav_env, wind_from_speed_direction, BlimpNavConfig, BuoyancySetting, Trajectory, WindSetting,
 };
-use crate::env::metrics::WindowedMetrics;
+use crate::env::metrics::{run_outcome, MeasuredWindow, RunEnd, WindowedMetrics};
 use crate::env::mixer::{QDistribution, QMode};
 use crate::env::turtle::{turtle_env, TurtleConfig, TurtleTestAccumulator};
 use crate::env::waypoints::TrainingWaypointConfig;
@@ -29,11 +29,16 @@ pub struct FlyStep<'a> {
 }
 
 /// The bundled policy of a controller: models/policies/{env}-{controller}
-/// (pure agent: {env}-ppo).
-pub fn default_policy_name(env: EnvKind, controller: ControllerKind) -> String {
-    match controller {
+/// (pure agent: {env}-ppo), and for the blimp the one trained on the plant
+/// flown: models/policies/{plant}-blimp-{controller}.
+pub fn default_policy_name(env: EnvKind, controller: ControllerKind, plant: &str) -> String {
+    let agent = match controller {
         ControllerKind::None => format!("{}-ppo", env.as_str()),
         c => format!("{}-{}", env.as_str(), c.as_str()),
+    };
+    match env {
+        EnvKind::Blimp => format!("{plant}-{agent}"),
+        EnvKind::Turtle => agent,
     }
 }
 
@@ -43,10 +48,17 @@ pub fn policy_agent(opts: &FlyOptions) -> Result<Option<crate::policy::PolicyAge
     if !opts.controller.needs_policy() {
         return Ok(None);
     }
-    let dir = opts
-        .policy
-        .clone()
-        .unwrap_or_else(|| crate::policy::default_policy_dir(&default_policy_name(opts.env, opts.controller)));
+    let dir = match &opts.policy {
+        Some(dir) => dir.clone(),
+        None => {
+            let plant = if opts.env == EnvKind::Blimp { opts.plant_name()? } else { String::new() };
+            let dir = crate::policy::default_policy_dir(&default_policy_name(opts.env, opts.controller, &plant));
+            if !dir.is_dir() {
+                return Err(FlyError::NoBundledPolicy { plant, controller: opts.controller.as_str().into(), dir });
+            }
+            dir
+        }
+    };
     let agent = crate::policy::load_agent(&dir).map_err(|source| FlyError::Policy { path: dir.clone(), source })?;
     let run = &agent.policy().run;
     let base = match opts.controller {
@@ -141,7 +153,28 @@ pub fn blimp_nav_config(opts: &FlyOptions) -> BlimpNavConfig {
         cfg.applied_thrust_max = Some(PAPER_APPLIED_THRUST_MAX);
     }
     cfg.buoyancy = BuoyancySetting::Fixed { level: opts.buoyancy };
+    cfg.buoyancy_rule = opts.buoyancy_rule();
+    if let Some((position_m, yaw_rad)) = opts.start_pose {
+        cfg.start_position_m = position_m;
+        cfg.start_yaw_rad = yaw_rad;
+    }
     cfg
+}
+
+/// The applied-thrust cap of the paper protocol on a plant: the test's
+/// |delta| <= 0.4, unless the model declares how the authors' test acted on
+/// it (`<numeric name="paper_thrust_max">`, 1 = no cap): the gazebo plant
+/// declares none, identified against the authors' logged flights
+/// (docs/physics.md, "The gazebo plant").
+pub fn paper_thrust_cap(model: &Model) -> Result<Option<f64>, FlyError> {
+    let Ok(v) = model.numeric("paper_thrust_max") else { return Ok(Some(PAPER_APPLIED_THRUST_MAX)) };
+    match v {
+        [x] if x.is_finite() && *x > 0.0 && *x <= 1.0 => Ok((*x < 1.0).then_some(*x)),
+        other => Err(FlyError::Option(format!(
+            "model {}: numeric 'paper_thrust_max' must be one value in (0, 1], is {other:?}",
+            model.source().display()
+        ))),
+    }
 }
 
 /// Figures of a flown path: mean horizontal ground speed and the altitude
@@ -172,82 +205,84 @@ impl PathFigures {
     }
 }
 
+/// The run's end from its terminal event (the last one wins; a run has at
+/// most one), [`RunEnd::StepLimit`] while there is none.
+fn note_end(end: &mut RunEnd, events: &[Event]) {
+    for e in events {
+        match e {
+            Event::Success => *end = RunEnd::Success,
+            Event::Failure { reason } => *end = RunEnd::Failure(reason.to_string()),
+            _ => {}
+        }
+    }
+}
+
 fn fly_blimp(opts: &FlyOptions, on_step: &mut dyn FnMut(&FlyStep<'_>)) -> Result<FlyReport, FlyError> {
     let model = Arc::new(Model::from_xml_path(&opts.model)?);
-    let blimp = Blimp::new(model, &BlimpConfig::default())?;
+    let plant = crate::physics::terms::plant_name(&model);
+    let mut cfg = blimp_nav_config(opts);
+    if opts.protocol == Protocol::Paper {
+        cfg.applied_thrust_max = paper_thrust_cap(&model)?;
+    }
+    let mut blimp = Blimp::new(
+        model,
+        &BlimpConfig { buoyancy_level: opts.buoyancy, buoyancy_rule: cfg.buoyancy_rule, ..Default::default() },
+    )?;
+    // The net vertical force the condition applies at the start (the
+    // episode's reset puts the blimp there again).
+    blimp.reset(cfg.start_position_m, cfg.start_yaw_rad, 0)?;
+    let net_vertical_force_n = blimp.lift_n() - blimp.weight_n();
     let base = base_controller(opts.env, opts.controller)?;
-    let cfg = blimp_nav_config(opts);
     let mut env = blimp_nav_env(cfg, blimp, base, QDistribution::Const(opts.q()), QMode::PerEpisode)?;
     // Random waypoints: the same window as the coil (env::metrics).
-    let mut metrics = WindowedMetrics::for_env(crate::env::EnvKind::Blimp);
+    let window = MeasuredWindow::for_env(crate::env::EnvKind::Blimp);
+    let mut metrics = WindowedMetrics::new(crate::env::EnvKind::Blimp, window);
     let mut hits = 0;
-    let mut failure = None;
+    let mut end = RunEnd::StepLimit;
     let mut sim_time_s = 0.0;
-    let mut steps = 0;
     let mut path = PathFigures::default();
     let agent = policy_agent(opts)?;
     drive(&mut env, opts.seed, agent, |e| Some(e.task().waypoints().to_vec()), &mut |step| {
         let r = step.result;
         let hit = r.info.events.iter().any(|e| matches!(e, Event::WaypointHit { .. }));
         metrics.add(r.info.distance_m, &r.info.mixed_command, hit);
-        steps += 1;
+        hits += usize::from(hit);
         sim_time_s = r.info.time_s;
         path.add(r.info.pose.position_m, r.info.velocity_world_mps);
-        for e in &r.info.events {
-            match e {
-                Event::WaypointHit { .. } => hits += 1,
-                Event::Failure { reason } => failure = Some(reason.to_string()),
-                _ => {}
-            }
-        }
+        note_end(&mut end, &r.info.events);
         on_step(step);
     })?;
-    let waypoints = env.task().waypoints().to_vec();
-    let base = FlyReport {
+    // The coil measures its own window (it stops at the run's end); random
+    // waypoints measure every step flown.
+    let (m, sim_time_s) = match env.task().coil_report() {
+        Some(coil) => (coil.metrics, coil.sim_time_s),
+        None => (metrics.metrics(), sim_time_s),
+    };
+    let outcome = run_outcome(&end, window, hits, &m);
+    Ok(FlyReport {
         env: "blimp".into(),
+        plant: Some(plant),
+        net_vertical_force_n: Some(net_vertical_force_n),
         controller: opts.controller.as_str().into(),
         q: opts.q(),
         wind_mps: opts.wind_mps,
         buoyancy: opts.buoyancy,
         seed: opts.seed,
-        success: false,
-        fail_reason: None,
+        success: outcome.is_ok(),
+        fail_reason: outcome.err(),
         hits: Some(hits),
         goals: None,
         goals_of: None,
-        t_steps: steps,
-        l_m: 0.0,
-        e: 0.0,
+        t_steps: m.t_steps,
+        l_m: m.measured_l_m(),
+        e: m.measured_energy(),
         sim_time_s,
         protocol: Some(opts.protocol),
         wind_mean_mps: Some(env.task().conditions().wind_mean_mps),
         mean_ground_speed_mps: Some(path.mean_ground_speed_mps()),
         altitude_min_m: Some(path.altitude_min_m),
         altitude_max_m: Some(path.altitude_max_m),
-        waypoints: Some(waypoints),
-    };
-    Ok(match env.task().coil_report() {
-        Some(coil) => FlyReport {
-            success: coil.success,
-            fail_reason: coil.fail_reason,
-            hits: Some(coil.hits),
-            t_steps: coil.metrics.t_steps,
-            l_m: coil.metrics.l_m,
-            e: coil.metrics.energy,
-            sim_time_s: coil.sim_time_s,
-            ..base
-        },
-        None => {
-            let m = metrics.metrics();
-            FlyReport {
-                success: failure.is_none(),
-                fail_reason: failure,
-                t_steps: m.t_steps,
-                l_m: m.l_m,
-                e: m.energy,
-                ..base
-            }
-        }
+        waypoints: Some(env.task().waypoints().to_vec()),
     })
 }
 
@@ -257,32 +292,36 @@ fn fly_turtle(opts: &FlyOptions, on_step: &mut dyn FnMut(&FlyStep<'_>)) -> Resul
     let goals_of = cfg.goals_per_episode.unwrap_or(0);
     let mut env = turtle_env(cfg, base, QDistribution::Const(opts.q()), QMode::PerEpisode)?;
     let mut acc = TurtleTestAccumulator::default();
+    let mut end = RunEnd::StepLimit;
     let mut sim_time_s = 0.0;
     let agent = policy_agent(opts)?;
     drive(&mut env, opts.seed, agent, |_| None, &mut |step| {
         let r = step.result;
         acc.record(&r.info);
+        note_end(&mut end, &r.info.events);
         sim_time_s = r.info.time_s;
         on_step(step);
     })?;
     let s = acc.summary();
-    let success = s.goals_reached == goals_of;
+    let m = acc.metrics();
+    let outcome = run_outcome(&end, MeasuredWindow::TURTLE, s.goals_reached, &m);
     Ok(FlyReport {
         env: "turtle".into(),
+        plant: None,
+        net_vertical_force_n: None,
         controller: opts.controller.as_str().into(),
         q: opts.q(),
         wind_mps: 0.0,
         buoyancy: 1.0,
         seed: opts.seed,
-        success,
-        fail_reason: (!success)
-            .then(|| format!("{} of {goals_of} goals not reached in time", goals_of - s.goals_reached)),
+        success: outcome.is_ok(),
+        fail_reason: outcome.err(),
         hits: None,
         goals: Some(s.goals_reached),
         goals_of: Some(goals_of),
-        t_steps: s.t_steps,
-        l_m: s.mean_distance_m,
-        e: s.energy,
+        t_steps: m.t_steps,
+        l_m: m.measured_l_m(),
+        e: m.measured_energy(),
         sim_time_s,
         protocol: None,
         wind_mean_mps: None,

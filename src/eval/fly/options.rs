@@ -3,6 +3,7 @@
 
 use crate::env::api::EnvError;
 use crate::eval::controllers::{ControllerKind, EnvKind};
+use crate::text::number;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
@@ -123,6 +124,11 @@ pub struct FlyOptions {
     /// Also what makes a flight long enough to kill in the log's crash test.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub steps: Option<u64>,
+    /// Blimp: start here (envelope centre, m) heading this way (rad)
+    /// instead of the task's start at rest (`identify` starts where the
+    /// logged flight started).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start_pose: Option<([f64; 3], f64)>,
 }
 
 impl Default for FlyOptions {
@@ -141,6 +147,7 @@ impl Default for FlyOptions {
             model: crate::physics::default_model_path(),
             protocol: Protocol::Paper,
             steps: None,
+            start_pose: None,
         }
     }
 }
@@ -163,11 +170,32 @@ pub enum FlyError {
         #[source]
         source: crate::policy::PolicyError,
     },
+    #[error(
+        "no bundled {controller} policy for plant '{plant}' ({} is missing): train one with `blimpsim train \
+         --plant {plant}` and pass --policy DIR",
+        dir.display()
+    )]
+    NoBundledPolicy { plant: String, controller: String, dir: PathBuf },
     #[error("policy {path} was trained for --env {env} --base {base}, not for {wanted_env} with controller {wanted}")]
     PolicyMismatch { path: PathBuf, env: String, base: String, wanted_env: String, wanted: String },
 }
 
 impl FlyOptions {
+    /// The plant the model declares (`physical`, `gazebo`, or "custom").
+    pub fn plant_name(&self) -> Result<String, FlyError> {
+        let model = crate::mujoco::Model::from_xml_path(&self.model)?;
+        Ok(crate::physics::terms::plant_name(&model))
+    }
+
+    /// What the buoyancy level means under this protocol: the authors' test
+    /// setting (paper) or the lift ratio (strict).
+    pub fn buoyancy_rule(&self) -> crate::physics::BuoyancyRule {
+        match self.protocol {
+            Protocol::Paper => crate::physics::BuoyancyRule::AuthorsTest,
+            Protocol::Strict => crate::physics::BuoyancyRule::LiftRatio,
+        }
+    }
+
     pub fn q(&self) -> f64 {
         self.q.unwrap_or_else(|| self.controller.default_q())
     }
@@ -184,16 +212,16 @@ impl FlyOptions {
         }
         let q = self.q();
         if !(q.is_finite() && (0.0..=1.0).contains(&q)) {
-            return bad(format!("--q must be in [0, 1], got {q}"));
+            return bad(format!("--q must be in [0, 1], got {}", number(q)));
         }
         if !(self.wind_mps.is_finite() && self.wind_mps >= 0.0) {
-            return bad(format!("--wind must be a speed >= 0 m/s, got {}", self.wind_mps));
+            return bad(format!("--wind must be a speed >= 0 m/s, got {}", number(self.wind_mps)));
         }
         if !self.wind_dir_deg.is_finite() {
-            return bad(format!("--wind-dir must be finite, got {}", self.wind_dir_deg));
+            return bad(format!("--wind-dir must be finite, got {}", number(self.wind_dir_deg)));
         }
         if !(self.buoyancy.is_finite() && self.buoyancy > 0.0 && self.buoyancy <= 2.0) {
-            return bad(format!("--buoyancy must be in (0, 2], got {}", self.buoyancy));
+            return bad(format!("--buoyancy must be in (0, 2], got {}", number(self.buoyancy)));
         }
         if self.env == EnvKind::Turtle {
             if self.wind_mps != 0.0 || self.buoyancy != 1.0 {

@@ -6,11 +6,14 @@ use super::paper;
 use super::results::{key, TrialRow};
 use crate::env::metrics::{b_scores, BScoreWeights, Trial};
 use crate::eval::controllers::EnvKind;
+use crate::text::{value as fmt, NO_VALUE};
 use std::collections::HashMap;
 use std::fmt::Write as _;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct TableRow {
+    /// The plant flown (the sweep's).
+    pub plant: String,
     /// The group, with the split values when the group is split.
     pub group: String,
     /// The group's name alone (paper lookups).
@@ -28,7 +31,7 @@ pub struct TableRow {
     pub mean_ground_speed_mps: Option<f64>,
 }
 
-pub const CSV_HEADER: &str = "group,controller,q,wind_mps,buoyancy,trials,fails,T_steps,L_m,E,b_score";
+pub const CSV_HEADER: &str = "plant,group,controller,q,wind_mps,buoyancy,trials,fails,T_steps,L_m,E,b_score";
 
 /// The table of a sweep from its finished trials (rows of trials not yet
 /// run count as neither successes nor failures).
@@ -63,7 +66,14 @@ pub fn build(sweep: &Sweep, rows: &[TrialRow]) -> Vec<TableRow> {
                 .iter()
                 .map(|ts| {
                     ts.iter()
-                        .map(|r| Trial { success: r.success, t_steps: r.t_steps as f64, l_m: r.l_m, energy: r.e })
+                        .map(|r| Trial {
+                            success: r.success,
+                            t_steps: r.t_steps as f64,
+                            // A success always has L and E (env::metrics::run_outcome;
+                            // results::TrialRow::parse checks it).
+                            l_m: r.l_m.unwrap_or(f64::NAN),
+                            energy: r.e.unwrap_or(f64::NAN),
+                        })
                         .collect()
                 })
                 .collect();
@@ -91,6 +101,7 @@ pub fn build(sweep: &Sweep, rows: &[TrialRow]) -> Vec<TableRow> {
                 let speed =
                     (!ok.is_empty()).then(|| ok.iter().map(|r| r.mean_ground_speed_mps).sum::<f64>() / ok.len() as f64);
                 out.push(TableRow {
+                    plant: sweep.plant.clone(),
                     group: label.clone(),
                     group_name: g.name.clone(),
                     controller: name(cell),
@@ -141,7 +152,8 @@ pub fn to_csv(rows: &[TableRow]) -> String {
     for r in rows {
         writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{}",
+            quote(&r.plant),
             quote(&r.group),
             quote(&r.controller),
             r.q,
@@ -159,10 +171,6 @@ pub fn to_csv(rows: &[TableRow]) -> String {
     s
 }
 
-fn fmt(x: Option<f64>, decimals: usize) -> String {
-    x.map(|v| format!("{v:.decimals$}")).unwrap_or_else(|| "-".into())
-}
-
 /// The markdown tables: one per comparison set; with `paper_table`, the
 /// paper's numbers beside ours ("ours / paper").
 pub fn to_markdown(sweep: &Sweep, rows: &[TableRow], expected_trials: usize, done_trials: usize) -> String {
@@ -171,8 +179,9 @@ pub fn to_markdown(sweep: &Sweep, rows: &[TableRow], expected_trials: usize, don
     writeln!(s, "# Sweep {}\n", sweep.name).unwrap();
     writeln!(
         s,
-        "{env}, protocol {}, {} trial(s) per cell, base seed {}; {done_trials} of {expected_trials} trials done. \
+        "{env}, plant {}, protocol {}, {} trial(s) per cell, base seed {}; {done_trials} of {expected_trials} trials done. \
          T, L, E are means over the successful trials; fails counts the others.\n",
+        sweep.plant,
         sweep.protocol.as_str(),
         sweep.trials,
         sweep.base_seed
@@ -223,12 +232,12 @@ pub fn to_markdown(sweep: &Sweep, rows: &[TableRow], expected_trials: usize, don
                     if !turtle {
                         write!(s, "{} | ", fmt(p.l_m, 2)).unwrap();
                     }
-                    let fails = p.fails.map(|f| f.to_string()).unwrap_or_else(|| "-".into());
+                    let fails = p.fails.map(|f| f.to_string()).unwrap_or_else(|| NO_VALUE.into());
                     write!(s, "{} | {:.2} | {fails} |", p.e, p.b_score).unwrap();
                 }
                 None => {
                     let n = if turtle { 4 } else { 5 };
-                    write!(s, "{}", " - |".repeat(n)).unwrap();
+                    write!(s, "{}", format!(" {NO_VALUE} |").repeat(n)).unwrap();
                 }
             }
         }
