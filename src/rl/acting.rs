@@ -1,11 +1,16 @@
-//! The rollouts' forward passes: the plain-Rust copies of the networks
-//! ([`crate::policy::Network`], refreshed after every update) or, with
-//! `rollout_forward = "libtorch"`, the networks themselves.
+//! How the learner acts in its rollouts: the observations as the networks
+//! see them, one batched policy step (means, sampled actions, their
+//! log-probabilities, values), through the plain-Rust copies of the
+//! networks ([`crate::policy::Network`], refreshed after every update) or,
+//! with `rollout_forward = "libtorch"`, the networks themselves.
 
-use super::buffer::{tensor2, to_f32, Recurrent};
-use super::nets::Net;
-use super::ppo::{Ppo, RolloutForward};
+use super::buffer::{tensor2, to_f32, PolicyStep, Recurrent};
+use super::config::RolloutForward;
+use super::nets::{gaussian_log_prob, Net};
+use super::ppo::Ppo;
 use crate::policy::{Network, Scratch};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
 
 /// A network's parameters as the plain-Rust network that acts with them.
 pub(super) fn copy(net: &Net) -> Network {
@@ -13,6 +18,48 @@ pub(super) fn copy(net: &Net) -> Network {
 }
 
 impl Ppo {
+    pub fn zero_state(&self, n: usize) -> Recurrent {
+        Recurrent::zeros(n, self.cfg.actor_lstm, self.cfg.critic_lstm)
+    }
+
+    /// Observations as the networks see them (normalised if configured).
+    pub fn prepare_obs(&self, obs: &[Vec<f64>]) -> Vec<f32> {
+        let flat = obs.concat();
+        let mut out = vec![0.0f32; flat.len()];
+        crate::policy::prepare_obs(self.normalizer.as_ref(), &flat, self.run.obs_dim, &mut out);
+        out
+    }
+
+    /// Evaluates actor and critic on a batch, advances `state` and samples
+    /// actions with `rng` (or takes the means when `rng` is None).
+    pub fn policy_step(&self, obs: &[f32], state: &mut Recurrent, rng: Option<&mut ChaCha8Rng>) -> PolicyStep {
+        let a_dim = self.run.act_dim;
+        let n = obs.len() / self.run.obs_dim;
+        let (mean, values) = self.forward(obs, state);
+        let log_sigma = self.log_sigma();
+        let mut actions = Vec::with_capacity(n);
+        let mut logp = Vec::with_capacity(n);
+        let mut rng = rng;
+        for e in 0..n {
+            let m: Vec<f64> = mean[e * a_dim..(e + 1) * a_dim].iter().map(|&x| x as f64).collect();
+            let a: Vec<f64> = match rng.as_deref_mut() {
+                Some(r) => m
+                    .iter()
+                    .zip(&log_sigma)
+                    .map(|(m, ls)| {
+                        let z: f64 = StandardNormal.sample(r);
+                        // Round through f32 so the stored sample is the one scored.
+                        (m + ls.exp() * z) as f32 as f64
+                    })
+                    .collect(),
+                None => m.clone(),
+            };
+            logp.push(gaussian_log_prob(&a, &m, &log_sigma));
+            actions.push(a);
+        }
+        PolicyStep { actions, mean, logp, values }
+    }
+
     /// Copies the networks' current parameters into the plain-Rust
     /// networks the rollouts act with (after an update or a restore).
     pub fn refresh_acting_copies(&mut self) {
@@ -53,6 +100,24 @@ impl Ppo {
             c2.view([-1]).copy_data(&mut state.c_v, n * hv);
             (to_f32(&mu), to_f32(&v).into_iter().map(f64::from).collect())
         })
+    }
+
+    /// V of each (environment, final observation) from that environment's
+    /// critic state after the step: the bootstrap of a truncation.
+    pub(super) fn final_values(&self, finals: &[(usize, Vec<f64>)], state: &Recurrent) -> Vec<(usize, f64)> {
+        if finals.is_empty() {
+            return Vec::new();
+        }
+        let hv = self.cfg.critic_lstm;
+        let obs: Vec<Vec<f64>> = finals.iter().map(|(_, o)| o.clone()).collect();
+        let x = self.prepare_obs(&obs);
+        let (mut h, mut c) = (Vec::new(), Vec::new());
+        for &(e, _) in finals {
+            h.extend_from_slice(&state.h_v[e * hv..(e + 1) * hv]);
+            c.extend_from_slice(&state.c_v[e * hv..(e + 1) * hv]);
+        }
+        let values = self.value_of(&x, &h, &c);
+        finals.iter().map(|&(e, _)| e).zip(values).collect()
     }
 
     /// V of `obs` from the given recurrent critic state (no state update).

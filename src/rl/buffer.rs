@@ -60,6 +60,26 @@ pub(super) struct Buffer {
 }
 
 impl Buffer {
+    /// A step's inputs: the observations as the networks see them and the
+    /// recurrent state before the step.
+    pub fn push_inputs(&mut self, obs: &[f32], state: &Recurrent) {
+        self.obs.extend_from_slice(obs);
+        self.h_pi.extend_from_slice(&state.h_pi);
+        self.c_pi.extend_from_slice(&state.c_pi);
+        self.h_v.extend_from_slice(&state.h_v);
+        self.c_v.extend_from_slice(&state.c_v);
+    }
+
+    /// A step's sampled actions (as f32, the precision they were scored
+    /// at), their log-probabilities and the values.
+    pub fn push_step(&mut self, step: &PolicyStep) {
+        for a in &step.actions {
+            self.actions.extend(a.iter().map(|&v| v as f32));
+        }
+        self.logp.extend_from_slice(&step.logp);
+        self.values.extend_from_slice(&step.values);
+    }
+
     /// The buffer as the update's tensors: the critic's (with the returns)
     /// and the actor's (with the advantages), for observations of `d`,
     /// actions of `a` and LSTMs of `hp` (actor) and `hv` (critic) units.

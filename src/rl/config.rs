@@ -1,12 +1,12 @@
-//! Loading, checking and deriving from a [`PpoConfig`] (the struct and
-//! its presets, every hyperparameter with its default, are in
-//! [`super::ppo`]): a TOML file merged over a preset, checks whose messages
+//! Every hyperparameter of a training run ([`PpoConfig`]) and its
+//! presets, loading a TOML file merged over a preset, checks whose messages
 //! name the key, the learning-rate schedule and the network shapes.
 
-use super::ppo::PpoConfig;
 use crate::env::api::EnvError;
+use crate::env::blimp_task::{RewardVariant, TrainingConditions};
 use crate::env::EnvKind;
 use crate::policy::NetShape;
+use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 #[derive(Debug, thiserror::Error)]
@@ -23,6 +23,169 @@ pub enum PpoError {
     Env(#[from] EnvError),
     #[error("torch: {0}")]
     Torch(#[from] tch::TchError),
+}
+
+/// How an episode ends in training.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EpisodeMode {
+    /// The paper's: the first waypoint hit (turtle: goal) ends the episode.
+    TerminateOnHit,
+    /// Waypoints cycle (turtle: a new goal is drawn) until the time limit.
+    Cyclic,
+}
+
+/// The forward pass of the rollouts (see [`PpoConfig::rollout_forward`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RolloutForward {
+    Rust,
+    Libtorch,
+}
+
+/// Every hyperparameter of a training run. Defaults: the paper's table for
+/// the environment ([`PpoConfig::paper`]); `preset = "original"` gives the
+/// authors' stored values ([`PpoConfig::original`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PpoConfig {
+    /// "paper" or "original": the defaults the other keys override.
+    pub preset: String,
+    // --- environment-facing ---
+    pub episode_mode: EpisodeMode,
+    /// Blimp tracking reward: "paper" (the text) or "original" (+14 offset).
+    pub reward_variant: RewardVariant,
+    /// Blimp: reward added on a failure (ground, divergence, envelope).
+    pub failure_penalty: f64,
+    /// Blimp: farther than this from the waypoint fails the episode, m.
+    pub envelope_m: f64,
+    /// Blimp: the conditions each episode draws (see [`TrainingConditions`]).
+    pub randomize_conditions: TrainingConditions,
+    /// Blimp: the cap on the applied |thrust| in training (1: the full
+    /// range, as the original trained; 0.4: the coil test's cap).
+    pub training_thrust_max: f64,
+    /// Blimp: the value of the paper's Delta rule 4 (+1 while agent and
+    /// controller tilt the servo the same way; 0 drops it, a probe).
+    pub agreement_bonus: f64,
+    // --- rollout ---
+    pub num_envs: usize,
+    /// Steps per environment over the whole run (N_step).
+    pub steps_per_env: u64,
+    /// Steps per environment per epoch (N_epoch).
+    pub epoch_steps: usize,
+    // --- PPO ---
+    pub gamma: f64,
+    pub gae_lambda: f64,
+    pub clip_coef: f64,
+    /// Passes over the buffer per epoch (N_update).
+    pub update_epochs: usize,
+    pub minibatch_size: usize,
+    /// Approximate-KL threshold (inf disables the early stop).
+    pub target_kl: f64,
+    /// The stop triggers above `kl_factor * target_kl` (original: 1.5).
+    pub kl_factor: f64,
+    pub norm_adv: bool,
+    pub ent_coef: f64,
+    pub max_grad_norm: f64,
+    pub pi_lr: f64,
+    pub v_lr: f64,
+    /// Both learning rates reach this at the last epoch (geometric decay).
+    pub lr_final: f64,
+    pub recompute_advantages: bool,
+    pub reset_optimizer_each_epoch: bool,
+    pub normalize_observations: bool,
+    // --- networks ---
+    pub actor_lstm: usize,
+    pub actor_hidden: Vec<usize>,
+    pub critic_lstm: usize,
+    pub critic_hidden: Vec<usize>,
+    pub log_sigma_init: f64,
+    /// Gain of the actor's last layer (times tanh's 5/3, Xavier normal).
+    pub last_layer_gain: f64,
+    // --- compute ---
+    /// Which forward pass acts in the rollouts: "rust" (the plain-Rust
+    /// networks that fly the policies) or "libtorch" (the networks' own,
+    /// which trained the bundled agents: it reproduces their metrics.csv).
+    /// The two agree to about 1e-7, so runs differ only by that much.
+    pub rollout_forward: RolloutForward,
+    /// libtorch intra-op threads (1 measured fastest for these sizes).
+    pub torch_threads: usize,
+    /// Threads stepping the environments (0: all cores).
+    pub env_threads: usize,
+    /// 2: the actor's update pass runs beside the critic's next one (the
+    /// same numbers as 1, in less wall time on two cores).
+    pub update_threads: usize,
+}
+
+impl PpoConfig {
+    /// The paper's table.
+    pub fn paper(env: EnvKind) -> Self {
+        let blimp = env == EnvKind::Blimp;
+        Self {
+            preset: "paper".into(),
+            // The paper ends an episode on the first hit. For the blimp that
+            // pays for lingering: the Delta rule-4 bonus (+10 a step while
+            // agent and controller tilt the servo alike) is worth up to
+            // 10 / (1 - gamma) = 1000 against the 500 of a hit, and the
+            // terminate-on-hit agent learned to delay its hits. Cyclic
+            // waypoints remove that incentive and trained the better blimp
+            // agents (docs/training.md); the turtle keeps the paper's mode.
+            episode_mode: if blimp { EpisodeMode::Cyclic } else { EpisodeMode::TerminateOnHit },
+            reward_variant: RewardVariant::Paper,
+            failure_penalty: if blimp { -100.0 } else { 0.0 },
+            envelope_m: 173.2,
+            training_thrust_max: 1.0,
+            agreement_bonus: 1.0,
+            randomize_conditions: TrainingConditions::Nominal,
+            num_envs: if blimp { 7 } else { 8 },
+            steps_per_env: if blimp { 86_400 } else { 50_000 },
+            epoch_steps: if blimp { 1920 } else { 1000 },
+            gamma: if blimp { 0.99 } else { 0.999 },
+            gae_lambda: if blimp { 0.9 } else { 0.95 },
+            clip_coef: 0.2,
+            update_epochs: 20,
+            minibatch_size: if blimp { 128 } else { 100 },
+            target_kl: if blimp { 0.03 } else { f64::INFINITY },
+            kl_factor: 1.5,
+            norm_adv: true,
+            ent_coef: 0.0,
+            max_grad_norm: 0.5,
+            pi_lr: 5e-5,
+            v_lr: 1e-4,
+            lr_final: 1e-5,
+            recompute_advantages: false,
+            reset_optimizer_each_epoch: false,
+            normalize_observations: false,
+            actor_lstm: if blimp { 64 } else { 24 },
+            actor_hidden: if blimp { vec![64, 64, 64] } else { vec![24, 24] },
+            critic_lstm: if blimp { 196 } else { 64 },
+            critic_hidden: if blimp { vec![196, 196, 196] } else { vec![64, 64] },
+            log_sigma_init: -1.0,
+            last_layer_gain: 0.01,
+            rollout_forward: RolloutForward::Rust,
+            torch_threads: 1,
+            env_threads: 0,
+            update_threads: 2,
+        }
+    }
+
+    /// The authors' stored configs: clip 0.5, target KL 0.02 (blimp), the
+    /// optimiser rebuilt every epoch, advantages recomputed every pass, no
+    /// advantage normalisation, the original reward.
+    pub fn original(env: EnvKind) -> Self {
+        let blimp = env == EnvKind::Blimp;
+        Self {
+            preset: "original".into(),
+            clip_coef: 0.5,
+            target_kl: if blimp { 0.02 } else { f64::INFINITY },
+            recompute_advantages: true,
+            reset_optimizer_each_epoch: true,
+            norm_adv: false,
+            reward_variant: RewardVariant::Original,
+            failure_penalty: 0.0,
+            ..Self::paper(env)
+        }
+    }
 }
 
 impl PpoConfig {

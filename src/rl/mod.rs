@@ -2,14 +2,13 @@
 //! Acting needs none of it: trained policies run in plain Rust
 //! ([`crate::policy`]).
 //!
-//! - [`ppo`] - the algorithm in one readable file, CleanRL style: the config
-//!   with every hyperparameter and its default, rollouts, GAE, the clipped
-//!   loss and the update loop.
-//! - [`config`] - loading and checking a config; `acting` - the rollouts'
-//!   forward passes; [`buffer`] - recurrent
-//!   state and the rollout buffer; [`metrics`] - metrics.csv and the
-//!   update's sums; [`passes`] - the update's passes on one or two threads;
-//!   [`adam`] - the optimiser.
+//! - [`ppo`] - the algorithm in one readable file, CleanRL style:
+//!   rollouts, GAE, the clipped loss and the update loop.
+//! - [`config`] - every hyperparameter with its default, the presets,
+//!   loading and checking a config; `acting` - the rollouts' forward
+//!   passes; [`buffer`] - recurrent state and the rollout buffer;
+//!   [`metrics`] - metrics.csv and the update's sums; `passes` - the
+//!   update's passes on one or two threads; [`adam`] - the optimiser.
 //! - [`checkpoint`] - saving and restoring the full training state.
 //! - [`nets`] - the recurrent actor and critic on flat parameters.
 //! - [`policy`] - writing the deployable policy file.

@@ -1,8 +1,6 @@
-//! Recurrent PPO for the residual agent, CleanRL style: one config struct
-//! with every hyperparameter (the paper's defaults, table "PPO
-//! hyper-parameters"), a rollout through the vectorised runner with the
-//! policy evaluated batched over the environments, GAE, and the clipped
-//! update.
+//! Recurrent PPO for the residual agent, CleanRL style: a rollout through
+//! the vectorised runner with the policy evaluated batched over the
+//! environments, GAE, and the clipped update.
 //!
 //! What follows the original code (robot-perception-group/
 //! robust_deep_residual_blimp, `my_ppo.py`, `model.py`) and why:
@@ -34,240 +32,36 @@
 //! training state, and `--resume` continues exactly (saving and loading:
 //! [`super::checkpoint`]).
 //!
-//! The algorithm stays in this one file, as CleanRL keeps it; the machinery
-//! is beside it: [`super::config`] (loading and checking a config),
-//! [`super::buffer`] (recurrent state, rollout buffer), `acting` (the
-//! rollouts' forward passes: plain Rust, or libtorch for
-//! `rollout_forward = "libtorch"`), [`super::metrics`], `passes` (the
+//! Read top-down, this file is the algorithm: [`Ppo::train_epoch`] is a
+//! rollout ([`Ppo::rollout`]), the advantages ([`gae`]), and the update
+//! passes ([`Ppo::update`], [`critic_pass`], [`actor_pass`]). The machinery
+//! is beside it: [`super::config`] (every hyperparameter, the presets,
+//! loading and checking), [`super::buffer`] (recurrent state, rollout
+//! buffer), `acting` (the rollouts' forward passes: plain Rust, or libtorch
+//! for `rollout_forward = "libtorch"`), [`super::metrics`], `passes` (the
 //! update's passes on one or two threads), [`super::adam`],
 //! [`super::checkpoint`].
 
 use super::adam::Adam;
 use super::buffer::{f32_tensor, to_f32, ActorData, Buffer, CriticData};
 use super::metrics::{explained_variance, mean, ActorStats, EpisodeTally, UpdateStats};
-use super::nets::{gaussian_log_prob, Net};
+use super::nets::Net;
 use crate::env::api::{splitmix64, Env, Event};
-use crate::env::blimp_task::RewardVariant;
 use crate::env::vector::VecEnv;
-use crate::env::EnvKind;
 use crate::policy::Network;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
-use serde::{Deserialize, Serialize};
 use tch::{Kind, Tensor};
 
 // The machinery beside the algorithm, re-exported so `rl::ppo::...` paths keep working.
 pub use super::buffer::{PolicyStep, Recurrent};
 pub use super::checkpoint::{read_checkpoint, write_atomically, CheckpointMeta, CHECKPOINT_FORMAT};
-pub use super::config::PpoError;
+pub use super::config::{EpisodeMode, PpoConfig, PpoError, RolloutForward};
 pub use super::metrics::EpochMetrics;
 // Torch-free types that acting and the sweep configs share with training.
 pub use crate::env::blimp_task::TrainingConditions;
 pub use crate::policy::{ObsNormalizer, RunInfo};
-
-/// How an episode ends in training.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum EpisodeMode {
-    /// The paper's: the first waypoint hit (turtle: goal) ends the episode.
-    TerminateOnHit,
-    /// Waypoints cycle (turtle: a new goal is drawn) until the time limit.
-    Cyclic,
-}
-
-/// The forward pass of the rollouts (see [`PpoConfig::rollout_forward`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum RolloutForward {
-    Rust,
-    Libtorch,
-}
-
-/// Every hyperparameter of a training run. Defaults: the paper's table for
-/// the environment ([`PpoConfig::paper`]); `preset = "original"` gives the
-/// authors' stored values ([`PpoConfig::original`]).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PpoConfig {
-    /// "paper" or "original": the defaults the other keys override.
-    pub preset: String,
-    // --- environment-facing ---
-    pub episode_mode: EpisodeMode,
-    /// Blimp tracking reward: "paper" (the text) or "original" (+14 offset).
-    pub reward_variant: RewardVariant,
-    /// Blimp: reward added on a failure (ground, divergence, envelope).
-    pub failure_penalty: f64,
-    /// Blimp: farther than this from the waypoint fails the episode, m.
-    pub envelope_m: f64,
-    /// Blimp: the conditions each episode draws (see [`TrainingConditions`]).
-    pub randomize_conditions: TrainingConditions,
-    /// Blimp: the cap on the applied |thrust| in training (1: the full
-    /// range, as the original trained; 0.4: the coil test's cap).
-    pub training_thrust_max: f64,
-    /// Blimp: the value of the paper's Delta rule 4 (+1 while agent and
-    /// controller tilt the servo the same way; 0 drops it, a probe).
-    pub agreement_bonus: f64,
-    // --- rollout ---
-    pub num_envs: usize,
-    /// Steps per environment over the whole run (N_step).
-    pub steps_per_env: u64,
-    /// Steps per environment per epoch (N_epoch).
-    pub epoch_steps: usize,
-    // --- PPO ---
-    pub gamma: f64,
-    pub gae_lambda: f64,
-    pub clip_coef: f64,
-    /// Passes over the buffer per epoch (N_update).
-    pub update_epochs: usize,
-    pub minibatch_size: usize,
-    /// Approximate-KL threshold (inf disables the early stop).
-    pub target_kl: f64,
-    /// The stop triggers above `kl_factor * target_kl` (original: 1.5).
-    pub kl_factor: f64,
-    pub norm_adv: bool,
-    pub ent_coef: f64,
-    pub max_grad_norm: f64,
-    pub pi_lr: f64,
-    pub v_lr: f64,
-    /// Both learning rates reach this at the last epoch (geometric decay).
-    pub lr_final: f64,
-    pub recompute_advantages: bool,
-    pub reset_optimizer_each_epoch: bool,
-    pub normalize_observations: bool,
-    // --- networks ---
-    pub actor_lstm: usize,
-    pub actor_hidden: Vec<usize>,
-    pub critic_lstm: usize,
-    pub critic_hidden: Vec<usize>,
-    pub log_sigma_init: f64,
-    /// Gain of the actor's last layer (times tanh's 5/3, Xavier normal).
-    pub last_layer_gain: f64,
-    // --- compute ---
-    /// Which forward pass acts in the rollouts: "rust" (the plain-Rust
-    /// networks that fly the policies) or "libtorch" (the networks' own,
-    /// which trained the bundled agents: it reproduces their metrics.csv).
-    /// The two agree to about 1e-7, so runs differ only by that much.
-    pub rollout_forward: RolloutForward,
-    /// libtorch intra-op threads (1 measured fastest for these sizes).
-    pub torch_threads: usize,
-    /// Threads stepping the environments (0: all cores).
-    pub env_threads: usize,
-    /// 2: the actor's update pass runs beside the critic's next one (the
-    /// same numbers as 1, in less wall time on two cores).
-    pub update_threads: usize,
-}
-
-impl PpoConfig {
-    /// The paper's table.
-    pub fn paper(env: EnvKind) -> Self {
-        let blimp = env == EnvKind::Blimp;
-        Self {
-            preset: "paper".into(),
-            // The paper ends an episode on the first hit. For the blimp that
-            // pays for lingering: the Delta rule-4 bonus (+10 a step while
-            // agent and controller tilt the servo alike) is worth up to
-            // 10 / (1 - gamma) = 1000 against the 500 of a hit, and the
-            // terminate-on-hit agent learned to delay its hits. Cyclic
-            // waypoints remove that incentive and trained the better blimp
-            // agents (docs/training.md); the turtle keeps the paper's mode.
-            episode_mode: if blimp { EpisodeMode::Cyclic } else { EpisodeMode::TerminateOnHit },
-            reward_variant: RewardVariant::Paper,
-            failure_penalty: if blimp { -100.0 } else { 0.0 },
-            envelope_m: 173.2,
-            training_thrust_max: 1.0,
-            agreement_bonus: 1.0,
-            randomize_conditions: TrainingConditions::Nominal,
-            num_envs: if blimp { 7 } else { 8 },
-            steps_per_env: if blimp { 86_400 } else { 50_000 },
-            epoch_steps: if blimp { 1920 } else { 1000 },
-            gamma: if blimp { 0.99 } else { 0.999 },
-            gae_lambda: if blimp { 0.9 } else { 0.95 },
-            clip_coef: 0.2,
-            update_epochs: 20,
-            minibatch_size: if blimp { 128 } else { 100 },
-            target_kl: if blimp { 0.03 } else { f64::INFINITY },
-            kl_factor: 1.5,
-            norm_adv: true,
-            ent_coef: 0.0,
-            max_grad_norm: 0.5,
-            pi_lr: 5e-5,
-            v_lr: 1e-4,
-            lr_final: 1e-5,
-            recompute_advantages: false,
-            reset_optimizer_each_epoch: false,
-            normalize_observations: false,
-            actor_lstm: if blimp { 64 } else { 24 },
-            actor_hidden: if blimp { vec![64, 64, 64] } else { vec![24, 24] },
-            critic_lstm: if blimp { 196 } else { 64 },
-            critic_hidden: if blimp { vec![196, 196, 196] } else { vec![64, 64] },
-            log_sigma_init: -1.0,
-            last_layer_gain: 0.01,
-            rollout_forward: RolloutForward::Rust,
-            torch_threads: 1,
-            env_threads: 0,
-            update_threads: 2,
-        }
-    }
-
-    /// The authors' stored configs: clip 0.5, target KL 0.02 (blimp), the
-    /// optimiser rebuilt every epoch, advantages recomputed every pass, no
-    /// advantage normalisation, the original reward.
-    pub fn original(env: EnvKind) -> Self {
-        let blimp = env == EnvKind::Blimp;
-        Self {
-            preset: "original".into(),
-            clip_coef: 0.5,
-            target_kl: if blimp { 0.02 } else { f64::INFINITY },
-            recompute_advantages: true,
-            reset_optimizer_each_epoch: true,
-            norm_adv: false,
-            reward_variant: RewardVariant::Original,
-            failure_penalty: 0.0,
-            ..Self::paper(env)
-        }
-    }
-}
-
-/// Generalised advantage estimation over one environment's trajectory.
-///
-/// `next_values[t]` is the value of the state after step t: V(s_{t+1}) inside
-/// an episode, 0 after a termination, V(final observation) after a
-/// truncation. `episode_end[t]` cuts the lambda-chain after step t.
-/// Returns (advantages, returns = advantages + values).
-pub fn gae(
-    rewards: &[f64],
-    values: &[f64],
-    next_values: &[f64],
-    episode_end: &[bool],
-    gamma: f64,
-    lambda: f64,
-) -> (Vec<f64>, Vec<f64>) {
-    let n = rewards.len();
-    let mut adv = vec![0.0; n];
-    let mut carry = 0.0;
-    for t in (0..n).rev() {
-        if episode_end[t] {
-            carry = 0.0;
-        }
-        let delta = rewards[t] + gamma * next_values[t] - values[t];
-        carry = delta + gamma * lambda * carry;
-        adv[t] = carry;
-    }
-    let ret = adv.iter().zip(values).map(|(a, v)| a + v).collect();
-    (adv, ret)
-}
-
-/// The clipped surrogate loss -mean(min(r A, clip(r, 1-e, 1+e) A)) and the
-/// clip fraction, for a batch of ratios r and advantages A.
-pub fn clipped_surrogate(ratio: &Tensor, adv: &Tensor, clip: f64) -> (Tensor, Tensor) {
-    let unclipped = ratio * adv;
-    let clipped = ratio.clamp(1.0 - clip, 1.0 + clip) * adv;
-    let loss = -unclipped.min_other(&clipped).mean(Kind::Float);
-    let frac = (ratio - 1.0).abs().gt(clip).to_kind(Kind::Float).mean(Kind::Float);
-    (loss, frac)
-}
 
 /// The learner: networks, optimisers, normaliser and run state.
 pub struct Ppo {
@@ -324,48 +118,6 @@ impl Ppo {
         })
     }
 
-    pub fn zero_state(&self, n: usize) -> Recurrent {
-        Recurrent::zeros(n, self.cfg.actor_lstm, self.cfg.critic_lstm)
-    }
-
-    /// Observations as the networks see them (normalised if configured).
-    pub fn prepare_obs(&self, obs: &[Vec<f64>]) -> Vec<f32> {
-        let flat = obs.concat();
-        let mut out = vec![0.0f32; flat.len()];
-        crate::policy::prepare_obs(self.normalizer.as_ref(), &flat, self.run.obs_dim, &mut out);
-        out
-    }
-
-    /// Evaluates actor and critic on a batch, advances `state` and samples
-    /// actions with `rng` (or takes the means when `rng` is None).
-    pub fn policy_step(&self, obs: &[f32], state: &mut Recurrent, rng: Option<&mut ChaCha8Rng>) -> PolicyStep {
-        let a_dim = self.run.act_dim;
-        let n = obs.len() / self.run.obs_dim;
-        let (mean, values) = self.forward(obs, state);
-        let log_sigma = self.log_sigma();
-        let mut actions = Vec::with_capacity(n);
-        let mut logp = Vec::with_capacity(n);
-        let mut rng = rng;
-        for e in 0..n {
-            let m: Vec<f64> = mean[e * a_dim..(e + 1) * a_dim].iter().map(|&x| x as f64).collect();
-            let a: Vec<f64> = match rng.as_deref_mut() {
-                Some(r) => m
-                    .iter()
-                    .zip(&log_sigma)
-                    .map(|(m, ls)| {
-                        let z: f64 = StandardNormal.sample(r);
-                        // Round through f32 so the stored sample is the one scored.
-                        (m + ls.exp() * z) as f32 as f64
-                    })
-                    .collect(),
-                None => m.clone(),
-            };
-            logp.push(gaussian_log_prob(&a, &m, &log_sigma));
-            actions.push(a);
-        }
-        PolicyStep { actions, mean, logp, values }
-    }
-
     fn epoch_rng(&self, epoch: usize, stream: u64) -> ChaCha8Rng {
         let mut r =
             ChaCha8Rng::seed_from_u64(splitmix64(self.run.seed.wrapping_add(0x5EED)) ^ splitmix64(epoch as u64));
@@ -373,11 +125,12 @@ impl Ppo {
         r
     }
 
-    /// Collects one epoch and updates the networks; returns its metrics.
+    /// One epoch: a rollout of `epoch_steps` steps in every environment,
+    /// the advantages, the update passes. Returns the epoch's metrics.
     pub fn train_epoch<E: Env + 'static>(
         &mut self,
         envs: &mut VecEnv<E>,
-        mut on_step: impl FnMut(u64),
+        on_step: impl FnMut(u64),
     ) -> Result<EpochMetrics, PpoError> {
         let t_epoch = std::time::Instant::now();
         let epoch = self.epochs_done;
@@ -388,82 +141,7 @@ impl Ppo {
                 message: format!("{} environments for a config of {}", n, self.cfg.num_envs),
             });
         }
-        let hv = self.cfg.critic_lstm;
-        let t_len = self.cfg.epoch_steps;
-        let mut rng = self.epoch_rng(epoch, 1);
-        let mut buf = Buffer::default();
-        let mut sim_s = 0.0;
-
-        let env_seed = splitmix64(self.run.seed ^ splitmix64(0xE0C0 + epoch as u64));
-        let t0 = std::time::Instant::now();
-        let mut obs = envs.reset(env_seed)?;
-        sim_s += t0.elapsed().as_secs_f64();
-        let mut state = self.zero_state(n);
-        let mut tally = EpisodeTally::new(n);
-
-        for t in 0..t_len {
-            if let Some(norm) = &mut self.normalizer {
-                for o in &obs {
-                    norm.update(o);
-                }
-            }
-            let x = self.prepare_obs(&obs);
-            buf.obs.extend_from_slice(&x);
-            buf.h_pi.extend_from_slice(&state.h_pi);
-            buf.c_pi.extend_from_slice(&state.c_pi);
-            buf.h_v.extend_from_slice(&state.h_v);
-            buf.c_v.extend_from_slice(&state.c_v);
-            let step = self.policy_step(&x, &mut state, Some(&mut rng));
-            for a in &step.actions {
-                buf.actions.extend(a.iter().map(|&v| v as f32));
-            }
-            buf.logp.extend_from_slice(&step.logp);
-            buf.values.extend_from_slice(&step.values);
-
-            let t0 = std::time::Instant::now();
-            let results = envs.step(&step.actions)?;
-            sim_s += t0.elapsed().as_secs_f64();
-            let last = t + 1 == t_len;
-            let mut boot_idx = Vec::new();
-            for (e, r) in results.iter().enumerate() {
-                buf.rewards.push(r.reward);
-                let hit =
-                    r.info.events.iter().any(|ev| matches!(ev, Event::WaypointHit { .. } | Event::GoalReached { .. }));
-                let done = r.terminated || r.truncated;
-                tally.record(e, r.reward, hit, done || last);
-                buf.episode_end.push(done || last);
-                buf.next_values.push(0.0);
-                if (r.truncated && !r.terminated) || (last && !done) {
-                    boot_idx.push(e);
-                }
-            }
-            // Bootstrap: V(final observation) from the state after this step.
-            if !boot_idx.is_empty() {
-                let fin: Vec<Vec<f64>> = boot_idx
-                    .iter()
-                    .map(|&e| results[e].final_observation.clone().unwrap_or_else(|| results[e].observation.clone()))
-                    .collect();
-                let xo = self.prepare_obs(&fin);
-                let mut h = Vec::new();
-                let mut c = Vec::new();
-                for &e in &boot_idx {
-                    h.extend_from_slice(&state.h_v[e * hv..(e + 1) * hv]);
-                    c.extend_from_slice(&state.c_v[e * hv..(e + 1) * hv]);
-                }
-                let vals = self.value_of(&xo, &h, &c);
-                for (k, &e) in boot_idx.iter().enumerate() {
-                    buf.next_values[t * n + e] = vals[k];
-                }
-            }
-            // Per-environment LSTM reset on termination and truncation.
-            for (e, r) in results.iter().enumerate() {
-                if r.terminated || r.truncated {
-                    state.reset_env(e);
-                }
-            }
-            obs = results.into_iter().map(|r| r.observation).collect();
-            on_step(n as u64);
-        }
+        let (buf, tally, sim_s) = self.rollout(envs, epoch, on_step)?;
 
         let t_update = std::time::Instant::now();
         let (adv, ret) = Self::advantages(&self.cfg, &buf, &buf.values, n);
@@ -471,7 +149,7 @@ impl Ppo {
         let stats = self.update(&buf, adv, ret, epoch)?;
         let update_s = t_update.elapsed().as_secs_f64();
 
-        let steps_epoch = (t_len * n) as u64;
+        let steps_epoch = (self.cfg.epoch_steps * n) as u64;
         self.epochs_done += 1;
         let wall = t_epoch.elapsed().as_secs_f64();
         self.sim_s += sim_s;
@@ -498,6 +176,75 @@ impl Ppo {
         };
         self.metrics.push(m.clone());
         Ok(m)
+    }
+
+    /// The epoch's rollout: every environment from a reset (its seed from
+    /// the run seed and the epoch), `epoch_steps` batched policy steps, each
+    /// environment's LSTM state reset when its episode ends, and the value
+    /// of every truncated final observation (and of the epoch's last) as its
+    /// bootstrap. Returns the buffer, the episode tally and the seconds spent
+    /// in the simulation.
+    fn rollout<E: Env + 'static>(
+        &mut self,
+        envs: &mut VecEnv<E>,
+        epoch: usize,
+        mut on_step: impl FnMut(u64),
+    ) -> Result<(Buffer, EpisodeTally, f64), PpoError> {
+        let n = envs.num_envs();
+        let t_len = self.cfg.epoch_steps;
+        let mut rng = self.epoch_rng(epoch, 1);
+        let mut buf = Buffer::default();
+        let mut sim_s = 0.0;
+        let env_seed = splitmix64(self.run.seed ^ splitmix64(0xE0C0 + epoch as u64));
+        let t0 = std::time::Instant::now();
+        let mut obs = envs.reset(env_seed)?;
+        sim_s += t0.elapsed().as_secs_f64();
+        let mut state = self.zero_state(n);
+        let mut tally = EpisodeTally::new(n);
+
+        for t in 0..t_len {
+            if let Some(norm) = &mut self.normalizer {
+                for o in &obs {
+                    norm.update(o);
+                }
+            }
+            let x = self.prepare_obs(&obs);
+            // The state before the step is what the update feeds back in.
+            buf.push_inputs(&x, &state);
+            let step = self.policy_step(&x, &mut state, Some(&mut rng));
+            buf.push_step(&step);
+
+            let t0 = std::time::Instant::now();
+            let results = envs.step(&step.actions)?;
+            sim_s += t0.elapsed().as_secs_f64();
+            let last = t + 1 == t_len;
+            let mut bootstrap = Vec::new();
+            for (e, r) in results.iter().enumerate() {
+                let hit =
+                    r.info.events.iter().any(|ev| matches!(ev, Event::WaypointHit { .. } | Event::GoalReached { .. }));
+                let done = r.terminated || r.truncated;
+                tally.record(e, r.reward, hit, done || last);
+                buf.rewards.push(r.reward);
+                buf.episode_end.push(done || last);
+                // 0 after a termination; a truncation's is filled in below.
+                buf.next_values.push(0.0);
+                if (r.truncated && !r.terminated) || (last && !done) {
+                    let fin = r.final_observation.as_ref().unwrap_or(&r.observation);
+                    bootstrap.push((e, fin.clone()));
+                }
+            }
+            for (e, v) in self.final_values(&bootstrap, &state) {
+                buf.next_values[t * n + e] = v;
+            }
+            for (e, r) in results.iter().enumerate() {
+                if r.terminated || r.truncated {
+                    state.reset_env(e);
+                }
+            }
+            obs = results.into_iter().map(|r| r.observation).collect();
+            on_step(n as u64);
+        }
+        Ok((buf, tally, sim_s))
     }
 
     /// GAE per environment over the step-major buffer.
@@ -590,6 +337,35 @@ impl Ppo {
     }
 }
 
+/// Generalised advantage estimation over one environment's trajectory.
+///
+/// `next_values[t]` is the value of the state after step t: V(s_{t+1}) inside
+/// an episode, 0 after a termination, V(final observation) after a
+/// truncation. `episode_end[t]` cuts the lambda-chain after step t.
+/// Returns (advantages, returns = advantages + values).
+pub fn gae(
+    rewards: &[f64],
+    values: &[f64],
+    next_values: &[f64],
+    episode_end: &[bool],
+    gamma: f64,
+    lambda: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let n = rewards.len();
+    let mut adv = vec![0.0; n];
+    let mut carry = 0.0;
+    for t in (0..n).rev() {
+        if episode_end[t] {
+            carry = 0.0;
+        }
+        let delta = rewards[t] + gamma * next_values[t] - values[t];
+        carry = delta + gamma * lambda * carry;
+        adv[t] = carry;
+    }
+    let ret = adv.iter().zip(values).map(|(a, v)| a + v).collect();
+    (adv, ret)
+}
+
 /// The critic's share of an update: its network, optimiser, inputs and
 /// (loss sum, steps).
 struct CriticSide<'a> {
@@ -628,6 +404,16 @@ fn critic_pass(
         acc.0 += loss.double_value(&[]);
         acc.1 += 1;
     }
+}
+
+/// The clipped surrogate loss -mean(min(r A, clip(r, 1-e, 1+e) A)) and the
+/// clip fraction, for a batch of ratios r and advantages A.
+pub fn clipped_surrogate(ratio: &Tensor, adv: &Tensor, clip: f64) -> (Tensor, Tensor) {
+    let unclipped = ratio * adv;
+    let clipped = ratio.clamp(1.0 - clip, 1.0 + clip) * adv;
+    let loss = -unclipped.min_other(&clipped).mean(Kind::Float);
+    let frac = (ratio - 1.0).abs().gt(clip).to_kind(Kind::Float).mean(Kind::Float);
+    (loss, frac)
 }
 
 /// One pass of the clipped policy objective over the minibatches of
