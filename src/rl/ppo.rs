@@ -1,8 +1,6 @@
-//! Recurrent PPO for the residual agent, CleanRL style: one config struct
-//! with every hyperparameter (the paper's defaults, table "PPO
-//! hyper-parameters"), a rollout through the vectorised runner with the
-//! policy evaluated batched over the environments, GAE, and the clipped
-//! update.
+//! Recurrent PPO for the residual agent, CleanRL style: a rollout through
+//! the vectorised runner with the policy evaluated batched over the
+//! environments, GAE, and the clipped update.
 //!
 //! What follows the original code (robot-perception-group/
 //! robust_deep_residual_blimp, `my_ppo.py`, `model.py`) and why:
@@ -34,325 +32,308 @@
 //! training state, and `--resume` continues exactly (saving and loading:
 //! [`super::checkpoint`]).
 //!
-//! Over 500 lines on purpose: CleanRL keeps one readable file per algorithm.
+//! Read top-down, this file is the algorithm: [`Ppo::train_epoch`] is a
+//! rollout ([`Ppo::rollout`]), the advantages ([`gae`]), and the update
+//! passes ([`Ppo::update`], [`critic_pass`], [`actor_pass`]). The machinery
+//! is beside it: [`super::config`] (every hyperparameter, the presets,
+//! loading and checking), [`super::buffer`] (recurrent state, rollout
+//! buffer), `acting` (the rollouts' forward passes: plain Rust, or libtorch
+//! for `rollout_forward = "libtorch"`), [`super::metrics`], `passes` (the
+//! update's passes on one or two threads), [`super::adam`],
+//! [`super::checkpoint`].
 
-use super::nets::{gaussian_log_prob, Adam, Net, NetShape};
-use crate::env::api::{splitmix64, Env, EnvError, Event};
-use crate::env::blimp_task::RewardVariant;
+use super::adam::Adam;
+use super::buffer::{f32_tensor, to_f32, ActorData, Buffer, CriticData};
+use super::metrics::{explained_variance, mean, ActorStats, EpisodeTally, UpdateStats};
+use super::nets::Net;
+use crate::env::api::{splitmix64, Env, Event};
 use crate::env::vector::VecEnv;
-use crate::env::EnvKind;
-use crate::policy::{Network, Scratch};
+use crate::policy::Network;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
-use serde::{Deserialize, Serialize};
-use std::path::Path;
 use tch::{Kind, Tensor};
 
-// Checkpoints live in `rl::checkpoint`; re-exported so `rl::ppo::...` paths keep working.
+// The machinery beside the algorithm, re-exported so `rl::ppo::...` paths keep working.
+pub use super::buffer::{PolicyStep, Recurrent};
 pub use super::checkpoint::{read_checkpoint, write_atomically, CheckpointMeta, CHECKPOINT_FORMAT};
+pub use super::config::{EpisodeMode, PpoConfig, PpoError, RolloutForward};
+pub use super::metrics::EpochMetrics;
 // Torch-free types that acting and the sweep configs share with training.
 pub use crate::env::blimp_task::TrainingConditions;
 pub use crate::policy::{ObsNormalizer, RunInfo};
 
-/// How an episode ends in training.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum EpisodeMode {
-    /// The paper's: the first waypoint hit (turtle: goal) ends the episode.
-    TerminateOnHit,
-    /// Waypoints cycle (turtle: a new goal is drawn) until the time limit.
-    Cyclic,
+/// The learner: networks, optimisers, normaliser and run state.
+pub struct Ppo {
+    pub cfg: PpoConfig,
+    pub run: RunInfo,
+    pub actor: Net,
+    pub critic: Net,
+    pub actor_opt: Adam,
+    pub critic_opt: Adam,
+    /// The networks' parameters in plain Rust for the rollouts, copied
+    /// after every update ([`Ppo::refresh_acting_copies`]).
+    pub(super) actor_act: Network,
+    pub(super) critic_act: Network,
+    pub normalizer: Option<ObsNormalizer>,
+    pub epochs_done: usize,
+    pub metrics: Vec<EpochMetrics>,
+    pub sim_s: f64,
+    pub update_s: f64,
+    pub wall_s: f64,
 }
 
-/// The forward pass of the rollouts (see [`PpoConfig::rollout_forward`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum RolloutForward {
-    Rust,
-    Libtorch,
-}
-
-/// Every hyperparameter of a training run. Defaults: the paper's table for
-/// the environment ([`PpoConfig::paper`]); `preset = "original"` gives the
-/// authors' stored values ([`PpoConfig::original`]).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PpoConfig {
-    /// "paper" or "original": the defaults the other keys override.
-    pub preset: String,
-    // --- environment-facing ---
-    pub episode_mode: EpisodeMode,
-    /// Blimp tracking reward: "paper" (the text) or "original" (+14 offset).
-    pub reward_variant: RewardVariant,
-    /// Blimp: reward added on a failure (ground, divergence, envelope).
-    pub failure_penalty: f64,
-    /// Blimp: farther than this from the waypoint fails the episode, m.
-    pub envelope_m: f64,
-    /// Blimp: the conditions each episode draws (see [`TrainingConditions`]).
-    pub randomize_conditions: TrainingConditions,
-    /// Blimp: the cap on the applied |thrust| in training (1: the full
-    /// range, as the original trained; 0.4: the coil test's cap).
-    pub training_thrust_max: f64,
-    /// Blimp: the value of the paper's Delta rule 4 (+1 while agent and
-    /// controller tilt the servo the same way; 0 drops it, a probe).
-    pub agreement_bonus: f64,
-    // --- rollout ---
-    pub num_envs: usize,
-    /// Steps per environment over the whole run (N_step).
-    pub steps_per_env: u64,
-    /// Steps per environment per epoch (N_epoch).
-    pub epoch_steps: usize,
-    // --- PPO ---
-    pub gamma: f64,
-    pub gae_lambda: f64,
-    pub clip_coef: f64,
-    /// Passes over the buffer per epoch (N_update).
-    pub update_epochs: usize,
-    pub minibatch_size: usize,
-    /// Approximate-KL threshold (inf disables the early stop).
-    pub target_kl: f64,
-    /// The stop triggers above `kl_factor * target_kl` (original: 1.5).
-    pub kl_factor: f64,
-    pub norm_adv: bool,
-    pub ent_coef: f64,
-    pub max_grad_norm: f64,
-    pub pi_lr: f64,
-    pub v_lr: f64,
-    /// Both learning rates reach this at the last epoch (geometric decay).
-    pub lr_final: f64,
-    pub recompute_advantages: bool,
-    pub reset_optimizer_each_epoch: bool,
-    pub normalize_observations: bool,
-    // --- networks ---
-    pub actor_lstm: usize,
-    pub actor_hidden: Vec<usize>,
-    pub critic_lstm: usize,
-    pub critic_hidden: Vec<usize>,
-    pub log_sigma_init: f64,
-    /// Gain of the actor's last layer (times tanh's 5/3, Xavier normal).
-    pub last_layer_gain: f64,
-    // --- compute ---
-    /// Which forward pass acts in the rollouts: "rust" (the plain-Rust
-    /// networks that fly the policies) or "libtorch" (the networks' own,
-    /// which trained the bundled agents: it reproduces their metrics.csv).
-    /// The two agree to about 1e-7, so runs differ only by that much.
-    pub rollout_forward: RolloutForward,
-    /// libtorch intra-op threads (1 measured fastest for these sizes).
-    pub torch_threads: usize,
-    /// Threads stepping the environments (0: all cores).
-    pub env_threads: usize,
-    /// 2: the actor's update pass runs beside the critic's next one (the
-    /// same numbers as 1, in less wall time on two cores).
-    pub update_threads: usize,
-}
-
-#[derive(Debug, thiserror::Error)]
-pub enum PpoError {
-    #[error("config {path}: {message}")]
-    Config { path: String, message: String },
-    #[error("checkpoint {path}: {message}")]
-    Checkpoint { path: String, message: String },
-    #[error("cannot resume {dir}: {message}")]
-    Resume { dir: String, message: String },
-    #[error("{what} {path}: {source}")]
-    Io { what: &'static str, path: String, source: std::io::Error },
-    #[error(transparent)]
-    Env(#[from] EnvError),
-    #[error("torch: {0}")]
-    Torch(#[from] tch::TchError),
-}
-
-impl PpoConfig {
-    /// The paper's table.
-    pub fn paper(env: EnvKind) -> Self {
-        let blimp = env == EnvKind::Blimp;
-        Self {
-            preset: "paper".into(),
-            // The paper ends an episode on the first hit. For the blimp that
-            // pays for lingering: the Delta rule-4 bonus (+10 a step while
-            // agent and controller tilt the servo alike) is worth up to
-            // 10 / (1 - gamma) = 1000 against the 500 of a hit, and the
-            // terminate-on-hit agent learned to delay its hits. Cyclic
-            // waypoints remove that incentive and trained the better blimp
-            // agents (docs/training.md); the turtle keeps the paper's mode.
-            episode_mode: if blimp { EpisodeMode::Cyclic } else { EpisodeMode::TerminateOnHit },
-            reward_variant: RewardVariant::Paper,
-            failure_penalty: if blimp { -100.0 } else { 0.0 },
-            envelope_m: 173.2,
-            training_thrust_max: 1.0,
-            agreement_bonus: 1.0,
-            randomize_conditions: TrainingConditions::Nominal,
-            num_envs: if blimp { 7 } else { 8 },
-            steps_per_env: if blimp { 86_400 } else { 50_000 },
-            epoch_steps: if blimp { 1920 } else { 1000 },
-            gamma: if blimp { 0.99 } else { 0.999 },
-            gae_lambda: if blimp { 0.9 } else { 0.95 },
-            clip_coef: 0.2,
-            update_epochs: 20,
-            minibatch_size: if blimp { 128 } else { 100 },
-            target_kl: if blimp { 0.03 } else { f64::INFINITY },
-            kl_factor: 1.5,
-            norm_adv: true,
-            ent_coef: 0.0,
-            max_grad_norm: 0.5,
-            pi_lr: 5e-5,
-            v_lr: 1e-4,
-            lr_final: 1e-5,
-            recompute_advantages: false,
-            reset_optimizer_each_epoch: false,
-            normalize_observations: false,
-            actor_lstm: if blimp { 64 } else { 24 },
-            actor_hidden: if blimp { vec![64, 64, 64] } else { vec![24, 24] },
-            critic_lstm: if blimp { 196 } else { 64 },
-            critic_hidden: if blimp { vec![196, 196, 196] } else { vec![64, 64] },
-            log_sigma_init: -1.0,
-            last_layer_gain: 0.01,
-            rollout_forward: RolloutForward::Rust,
-            torch_threads: 1,
-            env_threads: 0,
-            update_threads: 2,
-        }
+impl Ppo {
+    pub fn new(cfg: PpoConfig, run: RunInfo) -> Result<Self, PpoError> {
+        cfg.validate().map_err(|message| PpoError::Config { path: "(in memory)".into(), message })?;
+        let mut rng = ChaCha8Rng::seed_from_u64(splitmix64(run.seed ^ 0xA11CE));
+        let a_shape = cfg.actor_shape(run.obs_dim, run.act_dim);
+        let c_shape = cfg.critic_shape(run.obs_dim);
+        let a0 = a_shape.init(&mut rng, cfg.last_layer_gain, cfg.log_sigma_init);
+        // The critic's head: the original's N(0, 1/fan_in) (gain 1 Xavier is close).
+        let c0 = c_shape.init(&mut rng, 0.6, 0.0);
+        let actor =
+            Net::from_flat(a_shape, &a0).map_err(|m| PpoError::Config { path: "(in memory)".into(), message: m })?;
+        let critic =
+            Net::from_flat(c_shape, &c0).map_err(|m| PpoError::Config { path: "(in memory)".into(), message: m })?;
+        let actor_opt = Adam::new(actor.shape.num_params());
+        let critic_opt = Adam::new(critic.shape.num_params());
+        let normalizer = cfg.normalize_observations.then(|| ObsNormalizer::new(run.obs_dim));
+        let (actor_act, critic_act) = (super::acting::copy(&actor), super::acting::copy(&critic));
+        Ok(Self {
+            cfg,
+            run,
+            actor,
+            critic,
+            actor_opt,
+            critic_opt,
+            actor_act,
+            critic_act,
+            normalizer,
+            epochs_done: 0,
+            metrics: Vec::new(),
+            sim_s: 0.0,
+            update_s: 0.0,
+            wall_s: 0.0,
+        })
     }
 
-    /// The authors' stored configs: clip 0.5, target KL 0.02 (blimp), the
-    /// optimiser rebuilt every epoch, advantages recomputed every pass, no
-    /// advantage normalisation, the original reward.
-    pub fn original(env: EnvKind) -> Self {
-        let blimp = env == EnvKind::Blimp;
-        Self {
-            preset: "original".into(),
-            clip_coef: 0.5,
-            target_kl: if blimp { 0.02 } else { f64::INFINITY },
-            recompute_advantages: true,
-            reset_optimizer_each_epoch: true,
-            norm_adv: false,
-            reward_variant: RewardVariant::Original,
-            failure_penalty: 0.0,
-            ..Self::paper(env)
-        }
+    fn epoch_rng(&self, epoch: usize, stream: u64) -> ChaCha8Rng {
+        let mut r =
+            ChaCha8Rng::seed_from_u64(splitmix64(self.run.seed.wrapping_add(0x5EED)) ^ splitmix64(epoch as u64));
+        r.set_stream(stream);
+        r
     }
 
-    /// Parses a TOML file's text: `preset` picks the defaults, every other
-    /// key overrides one; unknown keys are an error.
-    pub fn from_toml_str(env: EnvKind, text: &str, path: &str) -> Result<Self, PpoError> {
-        let err = |message: String| PpoError::Config { path: path.to_string(), message };
-        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| err(e.to_string()))?;
-        let base = match table.get("preset") {
-            None => Self::paper(env),
-            Some(toml::Value::String(s)) if s == "paper" => Self::paper(env),
-            Some(toml::Value::String(s)) if s == "original" => Self::original(env),
-            Some(v) => return Err(err(format!("preset = {v}: expected \"paper\" or \"original\""))),
+    /// One epoch: a rollout of `epoch_steps` steps in every environment,
+    /// the advantages, the update passes. Returns the epoch's metrics.
+    pub fn train_epoch<E: Env + 'static>(
+        &mut self,
+        envs: &mut VecEnv<E>,
+        on_step: impl FnMut(u64),
+    ) -> Result<EpochMetrics, PpoError> {
+        let t_epoch = std::time::Instant::now();
+        let epoch = self.epochs_done;
+        let n = envs.num_envs();
+        if n != self.cfg.num_envs {
+            return Err(PpoError::Config {
+                path: "(in memory)".into(),
+                message: format!("{} environments for a config of {}", n, self.cfg.num_envs),
+            });
+        }
+        let (buf, tally, sim_s) = self.rollout(envs, epoch, on_step)?;
+
+        let t_update = std::time::Instant::now();
+        let (adv, ret) = Self::advantages(&self.cfg, &buf, &buf.values, n);
+        let ev = explained_variance(&buf.values, &ret);
+        let stats = self.update(&buf, adv, ret, epoch)?;
+        let update_s = t_update.elapsed().as_secs_f64();
+
+        let steps_epoch = (self.cfg.epoch_steps * n) as u64;
+        self.epochs_done += 1;
+        let wall = t_epoch.elapsed().as_secs_f64();
+        self.sim_s += sim_s;
+        self.update_s += update_s;
+        self.wall_s += wall;
+        let m = EpochMetrics {
+            epoch,
+            steps: self.epochs_done as u64 * steps_epoch,
+            episode_return: mean(&tally.returns),
+            mean_step_reward: tally.reward_sum / steps_epoch as f64,
+            success_rate: tally.successes as f64 / tally.returns.len().max(1) as f64,
+            hits: tally.hits,
+            episodes: tally.returns.len() as u64,
+            policy_loss: stats.policy_loss,
+            value_loss: stats.value_loss,
+            approx_kl: stats.approx_kl,
+            entropy: stats.entropy,
+            clip_fraction: stats.clip_fraction,
+            explained_variance: ev,
+            actor_steps: stats.actor_steps,
+            pi_lr: self.cfg.lr_at(self.cfg.pi_lr, epoch),
+            v_lr: self.cfg.lr_at(self.cfg.v_lr, epoch),
+            steps_per_s: steps_epoch as f64 / wall.max(1e-9),
         };
-        let mut merged = toml::Table::try_from(&base).map_err(|e| err(e.to_string()))?;
-        for (k, v) in table {
-            merged.insert(k, v);
-        }
-        let cfg: Self = merged.try_into().map_err(|e: toml::de::Error| err(e.message().to_string()))?;
-        cfg.validate().map_err(err)?;
-        Ok(cfg)
+        self.metrics.push(m.clone());
+        Ok(m)
     }
 
-    pub fn load(env: EnvKind, path: &Path) -> Result<Self, PpoError> {
-        let text = std::fs::read_to_string(path).map_err(|source| PpoError::Io {
-            what: "reading config",
-            path: path.display().to_string(),
-            source,
-        })?;
-        Self::from_toml_str(env, &text, &path.display().to_string())
-    }
+    /// The epoch's rollout: every environment from a reset (its seed from
+    /// the run seed and the epoch), `epoch_steps` batched policy steps, each
+    /// environment's LSTM state reset when its episode ends, and the value
+    /// of every truncated final observation (and of the epoch's last) as its
+    /// bootstrap. Returns the buffer, the episode tally and the seconds spent
+    /// in the simulation.
+    fn rollout<E: Env + 'static>(
+        &mut self,
+        envs: &mut VecEnv<E>,
+        epoch: usize,
+        mut on_step: impl FnMut(u64),
+    ) -> Result<(Buffer, EpisodeTally, f64), PpoError> {
+        let n = envs.num_envs();
+        let t_len = self.cfg.epoch_steps;
+        let mut rng = self.epoch_rng(epoch, 1);
+        let mut buf = Buffer::default();
+        let mut sim_s = 0.0;
+        let env_seed = splitmix64(self.run.seed ^ splitmix64(0xE0C0 + epoch as u64));
+        let t0 = std::time::Instant::now();
+        let mut obs = envs.reset(env_seed)?;
+        sim_s += t0.elapsed().as_secs_f64();
+        let mut state = self.zero_state(n);
+        let mut tally = EpisodeTally::new(n);
 
-    pub fn to_toml(&self) -> String {
-        toml::to_string(self).unwrap_or_default()
-    }
-
-    pub fn validate(&self) -> Result<(), String> {
-        let pos = |v: f64, n: &str| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(format!("{n} must be positive, got {v}"))
+        for t in 0..t_len {
+            if let Some(norm) = &mut self.normalizer {
+                for o in &obs {
+                    norm.update(o);
+                }
             }
+            let x = self.prepare_obs(&obs);
+            // The state before the step is what the update feeds back in.
+            buf.push_inputs(&x, &state);
+            let step = self.policy_step(&x, &mut state, Some(&mut rng));
+            buf.push_step(&step);
+
+            let t0 = std::time::Instant::now();
+            let results = envs.step(&step.actions)?;
+            sim_s += t0.elapsed().as_secs_f64();
+            let last = t + 1 == t_len;
+            let mut bootstrap = Vec::new();
+            for (e, r) in results.iter().enumerate() {
+                let hit =
+                    r.info.events.iter().any(|ev| matches!(ev, Event::WaypointHit { .. } | Event::GoalReached { .. }));
+                let done = r.terminated || r.truncated;
+                tally.record(e, r.reward, hit, done || last);
+                buf.rewards.push(r.reward);
+                buf.episode_end.push(done || last);
+                // 0 after a termination; a truncation's is filled in below.
+                buf.next_values.push(0.0);
+                if (r.truncated && !r.terminated) || (last && !done) {
+                    let fin = r.final_observation.as_ref().unwrap_or(&r.observation);
+                    bootstrap.push((e, fin.clone()));
+                }
+            }
+            for (e, v) in self.final_values(&bootstrap, &state) {
+                buf.next_values[t * n + e] = v;
+            }
+            for (e, r) in results.iter().enumerate() {
+                if r.terminated || r.truncated {
+                    state.reset_env(e);
+                }
+            }
+            obs = results.into_iter().map(|r| r.observation).collect();
+            on_step(n as u64);
+        }
+        Ok((buf, tally, sim_s))
+    }
+
+    /// GAE per environment over the step-major buffer.
+    fn advantages(cfg: &PpoConfig, buf: &Buffer, values: &[f64], n: usize) -> (Vec<f64>, Vec<f64>) {
+        let t_len = buf.rewards.len() / n;
+        let mut adv = vec![0.0; buf.rewards.len()];
+        let mut ret = vec![0.0; buf.rewards.len()];
+        for e in 0..n {
+            let idx: Vec<usize> = (0..t_len).map(|t| t * n + e).collect();
+            let r: Vec<f64> = idx.iter().map(|&i| buf.rewards[i]).collect();
+            let v: Vec<f64> = idx.iter().map(|&i| values[i]).collect();
+            let end: Vec<bool> = idx.iter().map(|&i| buf.episode_end[i]).collect();
+            let nv: Vec<f64> = (0..t_len).map(|t| if end[t] { buf.next_values[idx[t]] } else { v[t + 1] }).collect();
+            let (a, rt) = gae(&r, &v, &nv, &end, cfg.gamma, cfg.gae_lambda);
+            for (k, &i) in idx.iter().enumerate() {
+                adv[i] = a[k];
+                ret[i] = rt[k];
+            }
+        }
+        (adv, ret)
+    }
+
+    /// The update passes ([`super::passes`]: with `update_threads = 2` the
+    /// actor's pass k runs beside the critic's pass k + 1, with the same
+    /// numbers as on one thread).
+    pub(super) fn update(
+        &mut self,
+        buf: &Buffer,
+        adv: Vec<f64>,
+        ret: Vec<f64>,
+        epoch: usize,
+    ) -> Result<UpdateStats, PpoError> {
+        let cfg = self.cfg.clone();
+        let (d, a_dim, hp, hv) = (self.run.obs_dim, self.run.act_dim, cfg.actor_lstm, cfg.critic_lstm);
+        let m = buf.rewards.len();
+        let (critic_data, actor_data) = buf.update_data(d, a_dim, hp, hv, &adv, &ret);
+        let pi_lr = cfg.lr_at(cfg.pi_lr, epoch);
+        let v_lr = cfg.lr_at(cfg.v_lr, epoch);
+        if cfg.reset_optimizer_each_epoch {
+            self.actor_opt.reset();
+            self.critic_opt.reset();
+        }
+        // Every pass's minibatch order up front, drawn as the sequential loop drew them.
+        let mut rng = self.epoch_rng(epoch, 2);
+        let mut order: Vec<i64> = (0..m as i64).collect();
+        let orders: Vec<Vec<i64>> = (0..cfg.update_epochs)
+            .map(|_| {
+                order.shuffle(&mut rng);
+                order.clone()
+            })
+            .collect();
+        let mut critic =
+            CriticSide { net: &mut self.critic, opt: &mut self.critic_opt, data: critic_data, loss: (0.0, 0) };
+        let mut actor = ActorSide {
+            net: &mut self.actor,
+            opt: &mut self.actor_opt,
+            data: actor_data,
+            stats: ActorStats::default(),
         };
-        pos(self.pi_lr, "pi_lr")?;
-        pos(self.v_lr, "v_lr")?;
-        pos(self.lr_final, "lr_final")?;
-        pos(self.clip_coef, "clip_coef")?;
-        pos(self.max_grad_norm, "max_grad_norm")?;
-        pos(self.envelope_m, "envelope_m")?;
-        if !self.agreement_bonus.is_finite() {
-            return Err(format!("agreement_bonus = {}: must be finite", self.agreement_bonus));
-        }
-        if !(self.training_thrust_max > 0.0 && self.training_thrust_max <= 1.0) {
-            return Err(format!("training_thrust_max = {}: expected a value in (0, 1]", self.training_thrust_max));
-        }
-        if !(0.0..=1.0).contains(&self.gamma) || !(0.0..=1.0).contains(&self.gae_lambda) {
-            return Err("gamma and gae_lambda must be in [0, 1]".into());
-        }
-        if self.target_kl.is_nan() || self.target_kl <= 0.0 || self.kl_factor.is_nan() || self.kl_factor <= 0.0 {
-            return Err("target_kl and kl_factor must be positive (inf disables the stop)".into());
-        }
-        if self.num_envs == 0 || self.epoch_steps == 0 || self.update_epochs == 0 || self.minibatch_size == 0 {
-            return Err("num_envs, epoch_steps, update_epochs and minibatch_size must be at least 1".into());
-        }
-        if self.steps_per_env < self.epoch_steps as u64 {
-            return Err(format!(
-                "steps_per_env {} is less than one epoch ({} steps)",
-                self.steps_per_env, self.epoch_steps
-            ));
-        }
-        if self.actor_lstm == 0
-            || self.critic_lstm == 0
-            || self.actor_hidden.contains(&0)
-            || self.critic_hidden.contains(&0)
-        {
-            return Err("network sizes must be at least 1".into());
-        }
-        if !self.failure_penalty.is_finite() || !self.ent_coef.is_finite() || !self.log_sigma_init.is_finite() {
-            return Err("failure_penalty, ent_coef and log_sigma_init must be finite".into());
-        }
-        if self.torch_threads == 0 {
-            return Err("torch_threads must be at least 1".into());
-        }
-        if !(1..=2).contains(&self.update_threads) {
-            return Err(format!("update_threads = {}: expected 1 or 2", self.update_threads));
-        }
-        Ok(())
-    }
-
-    pub fn epochs(&self) -> usize {
-        (self.steps_per_env / self.epoch_steps as u64) as usize
-    }
-
-    /// Learning rate of `epoch` (0-based) decaying geometrically from `lr0`
-    /// to `lr_final` at the last epoch.
-    pub fn lr_at(&self, lr0: f64, epoch: usize) -> f64 {
-        let n = self.epochs();
-        if n <= 1 {
-            return lr0;
-        }
-        let decay = (self.lr_final / lr0).powf(1.0 / (n - 1) as f64);
-        lr0 * decay.powi(epoch as i32)
-    }
-
-    pub fn actor_shape(&self, obs_dim: usize, act_dim: usize) -> NetShape {
-        NetShape {
-            input: obs_dim,
-            lstm: self.actor_lstm,
-            hidden: self.actor_hidden.clone(),
-            output: act_dim,
-            log_sigma: true,
-        }
-    }
-    pub fn critic_shape(&self, obs_dim: usize) -> NetShape {
-        NetShape {
-            input: obs_dim,
-            lstm: self.critic_lstm,
-            hidden: self.critic_hidden.clone(),
-            output: 1,
-            log_sigma: false,
-        }
+        super::passes::run(
+            cfg.update_threads,
+            &orders,
+            &mut critic,
+            &mut actor,
+            |c, order| critic_pass(c.net, c.opt, &c.data, order, &cfg, v_lr, &mut c.loss),
+            |a, order| actor_pass(a.net, a.opt, &a.data, order, &cfg, pi_lr, &mut a.stats),
+            |c, a| {
+                if cfg.recompute_advantages {
+                    // The advantages with the critic as it is after its pass k.
+                    let values = tch::no_grad(|| {
+                        let (v, _, _) = c.net.forward(&c.data.obs, &c.data.h, &c.data.c);
+                        to_f32(&v).into_iter().map(f64::from).collect::<Vec<f64>>()
+                    });
+                    let (adv, _) = Self::advantages(&cfg, buf, &values, cfg.num_envs);
+                    a.data.adv = f32_tensor(&adv);
+                }
+            },
+        );
+        let (value, pi) = (critic.loss, actor.stats);
+        self.refresh_acting_copies();
+        let k = pi.steps.max(1) as f64;
+        Ok(UpdateStats {
+            policy_loss: pi.policy_loss / k,
+            value_loss: value.0 / value.1.max(1) as f64,
+            approx_kl: if pi.steps > 0 { pi.approx_kl / k } else { pi.approx_kl_last },
+            entropy: if pi.steps > 0 { pi.entropy / k } else { f64::NAN },
+            clip_fraction: pi.clip_fraction / k,
+            actor_steps: pi.steps as u64,
+        })
     }
 }
 
@@ -385,619 +366,21 @@ pub fn gae(
     (adv, ret)
 }
 
-/// The clipped surrogate loss -mean(min(r A, clip(r, 1-e, 1+e) A)) and the
-/// clip fraction, for a batch of ratios r and advantages A.
-pub fn clipped_surrogate(ratio: &Tensor, adv: &Tensor, clip: f64) -> (Tensor, Tensor) {
-    let unclipped = ratio * adv;
-    let clipped = ratio.clamp(1.0 - clip, 1.0 + clip) * adv;
-    let loss = -unclipped.min_other(&clipped).mean(Kind::Float);
-    let frac = (ratio - 1.0).abs().gt(clip).to_kind(Kind::Float).mean(Kind::Float);
-    (loss, frac)
+/// The critic's share of an update: its network, optimiser, inputs and
+/// (loss sum, steps).
+struct CriticSide<'a> {
+    net: &'a mut Net,
+    opt: &'a mut Adam,
+    data: CriticData,
+    loss: (f64, usize),
 }
 
-/// One row of metrics.csv.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EpochMetrics {
-    pub epoch: usize,
-    pub steps: u64,
-    /// Mean return of the episodes that ended in the epoch (epoch-end cuts
-    /// included).
-    pub episode_return: f64,
-    pub mean_step_reward: f64,
-    /// Fraction of ended episodes with at least one waypoint hit / goal.
-    pub success_rate: f64,
-    pub hits: u64,
-    pub episodes: u64,
-    pub policy_loss: f64,
-    pub value_loss: f64,
-    pub approx_kl: f64,
-    pub entropy: f64,
-    pub clip_fraction: f64,
-    pub explained_variance: f64,
-    pub actor_steps: u64,
-    pub pi_lr: f64,
-    pub v_lr: f64,
-    /// Wall clock: the only column that differs between identical runs.
-    pub steps_per_s: f64,
-}
-
-impl EpochMetrics {
-    pub const HEADER: &'static str = "epoch,steps,return,mean_step_reward,success_rate,waypoint_hits,episodes,policy_loss,value_loss,approx_kl,entropy,clip_fraction,explained_variance,actor_steps,pi_lr,v_lr,steps_per_s";
-    pub fn csv_row(&self) -> String {
-        format!(
-            "{},{},{:.6},{:.6},{:.4},{},{},{:.6e},{:.6e},{:.6e},{:.6},{:.6},{:.6},{},{:.6e},{:.6e},{:.1}",
-            self.epoch,
-            self.steps,
-            self.episode_return,
-            self.mean_step_reward,
-            self.success_rate,
-            self.hits,
-            self.episodes,
-            self.policy_loss,
-            self.value_loss,
-            self.approx_kl,
-            self.entropy,
-            self.clip_fraction,
-            self.explained_variance,
-            self.actor_steps,
-            self.pi_lr,
-            self.v_lr,
-            self.steps_per_s
-        )
-    }
-}
-
-/// The learner: networks, optimisers, normaliser and run state.
-pub struct Ppo {
-    pub cfg: PpoConfig,
-    pub run: RunInfo,
-    pub actor: Net,
-    pub critic: Net,
-    pub actor_opt: Adam,
-    pub critic_opt: Adam,
-    /// The networks' parameters in plain Rust for the rollouts, copied
-    /// after every update ([`Ppo::refresh_acting_copies`]).
-    actor_act: Network,
-    critic_act: Network,
-    pub normalizer: Option<ObsNormalizer>,
-    pub epochs_done: usize,
-    pub metrics: Vec<EpochMetrics>,
-    pub sim_s: f64,
-    pub update_s: f64,
-    pub wall_s: f64,
-}
-
-/// Per-environment recurrent state of both networks.
-pub struct Recurrent {
-    n: usize,
-    pub h_pi: Vec<f32>,
-    pub c_pi: Vec<f32>,
-    pub h_v: Vec<f32>,
-    pub c_v: Vec<f32>,
-    scratch: Scratch,
-}
-
-impl Recurrent {
-    /// Zeroes the state of environment `e` only (its episode ended).
-    pub fn reset_env(&mut self, e: usize) {
-        let hp = self.h_pi.len() / self.envs();
-        let hv = self.h_v.len() / self.envs();
-        self.h_pi[e * hp..(e + 1) * hp].fill(0.0);
-        self.c_pi[e * hp..(e + 1) * hp].fill(0.0);
-        self.h_v[e * hv..(e + 1) * hv].fill(0.0);
-        self.c_v[e * hv..(e + 1) * hv].fill(0.0);
-    }
-    fn envs(&self) -> usize {
-        self.n.max(1)
-    }
-}
-
-/// The rollout buffer, step-major: index t * num_envs + e.
-#[derive(Default)]
-struct Buffer {
-    obs: Vec<f32>,
-    h_pi: Vec<f32>,
-    c_pi: Vec<f32>,
-    h_v: Vec<f32>,
-    c_v: Vec<f32>,
-    actions: Vec<f32>,
-    logp: Vec<f64>,
-    values: Vec<f64>,
-    rewards: Vec<f64>,
-    next_values: Vec<f64>,
-    episode_end: Vec<bool>,
-}
-
-fn tensor2(v: &[f32], cols: usize) -> Tensor {
-    Tensor::of_slice(v).view([(v.len() / cols.max(1)) as i64, cols as i64])
-}
-
-pub(super) fn to_f32(t: &Tensor) -> Vec<f32> {
-    Vec::<f32>::from(&t.contiguous())
-}
-
-/// A network's parameters as the plain-Rust network that acts with them.
-fn acting_copy(net: &Net) -> Network {
-    Network::from_flat(net.shape.clone(), &net.to_vec()).expect("a network's own shape")
-}
-
-/// Output of one batched policy evaluation.
-pub struct PolicyStep {
-    pub actions: Vec<Vec<f64>>,
-    pub mean: Vec<f32>,
-    pub logp: Vec<f64>,
-    pub values: Vec<f64>,
-}
-
-impl Ppo {
-    pub fn new(cfg: PpoConfig, run: RunInfo) -> Result<Self, PpoError> {
-        cfg.validate().map_err(|message| PpoError::Config { path: "(in memory)".into(), message })?;
-        let mut rng = ChaCha8Rng::seed_from_u64(splitmix64(run.seed ^ 0xA11CE));
-        let a_shape = cfg.actor_shape(run.obs_dim, run.act_dim);
-        let c_shape = cfg.critic_shape(run.obs_dim);
-        let a0 = a_shape.init(&mut rng, cfg.last_layer_gain, cfg.log_sigma_init);
-        // The critic's head: the original's N(0, 1/fan_in) (gain 1 Xavier is close).
-        let c0 = c_shape.init(&mut rng, 0.6, 0.0);
-        let actor =
-            Net::from_flat(a_shape, &a0).map_err(|m| PpoError::Config { path: "(in memory)".into(), message: m })?;
-        let critic =
-            Net::from_flat(c_shape, &c0).map_err(|m| PpoError::Config { path: "(in memory)".into(), message: m })?;
-        let actor_opt = Adam::new(actor.shape.num_params());
-        let critic_opt = Adam::new(critic.shape.num_params());
-        let normalizer = cfg.normalize_observations.then(|| ObsNormalizer::new(run.obs_dim));
-        let (actor_act, critic_act) = (acting_copy(&actor), acting_copy(&critic));
-        Ok(Self {
-            cfg,
-            run,
-            actor,
-            critic,
-            actor_opt,
-            critic_opt,
-            actor_act,
-            critic_act,
-            normalizer,
-            epochs_done: 0,
-            metrics: Vec::new(),
-            sim_s: 0.0,
-            update_s: 0.0,
-            wall_s: 0.0,
-        })
-    }
-
-    pub fn zero_state(&self, n: usize) -> Recurrent {
-        Recurrent {
-            n,
-            h_pi: vec![0.0; n * self.cfg.actor_lstm],
-            c_pi: vec![0.0; n * self.cfg.actor_lstm],
-            h_v: vec![0.0; n * self.cfg.critic_lstm],
-            c_v: vec![0.0; n * self.cfg.critic_lstm],
-            scratch: Scratch::default(),
-        }
-    }
-
-    /// Copies the networks' current parameters into the plain-Rust
-    /// networks the rollouts act with (after an update or a restore).
-    pub fn refresh_acting_copies(&mut self) {
-        self.actor_act = acting_copy(&self.actor);
-        self.critic_act = acting_copy(&self.critic);
-    }
-
-    /// Observations as the networks see them (normalised if configured).
-    pub fn prepare_obs(&self, obs: &[Vec<f64>]) -> Vec<f32> {
-        let d = self.run.obs_dim;
-        let mut out = vec![0.0f32; obs.len() * d];
-        for (o, dst) in obs.iter().zip(out.chunks_mut(d)) {
-            match &self.normalizer {
-                Some(n) => n.apply(o, dst),
-                None => dst.iter_mut().zip(o).for_each(|(d, x)| *d = *x as f32),
-            }
-        }
-        out
-    }
-
-    /// Evaluates actor and critic on a batch, advances `state` and samples
-    /// actions with `rng` (or takes the means when `rng` is None).
-    pub fn policy_step(&self, obs: &[f32], state: &mut Recurrent, rng: Option<&mut ChaCha8Rng>) -> PolicyStep {
-        let a_dim = self.run.act_dim;
-        let n = obs.len() / self.run.obs_dim;
-        let (mean, values) = match self.cfg.rollout_forward {
-            RolloutForward::Rust => {
-                let (mut mean, mut v) = (vec![0.0f32; n * a_dim], vec![0.0f32; n]);
-                self.actor_act.step(obs, &mut state.h_pi, &mut state.c_pi, &mut mean, &mut state.scratch);
-                self.critic_act.step(obs, &mut state.h_v, &mut state.c_v, &mut v, &mut state.scratch);
-                (mean, v.into_iter().map(f64::from).collect())
-            }
-            RolloutForward::Libtorch => self.libtorch_step(obs, state),
-        };
-        let log_sigma: Vec<f64> = self.actor_act.log_sigma().iter().map(|&x| f64::from(x)).collect();
-        let mut actions = Vec::with_capacity(n);
-        let mut logp = Vec::with_capacity(n);
-        let mut rng = rng;
-        for e in 0..n {
-            let m: Vec<f64> = mean[e * a_dim..(e + 1) * a_dim].iter().map(|&x| x as f64).collect();
-            let a: Vec<f64> = match rng.as_deref_mut() {
-                Some(r) => m
-                    .iter()
-                    .zip(&log_sigma)
-                    .map(|(m, ls)| {
-                        let z: f64 = StandardNormal.sample(r);
-                        // Round through f32 so the stored sample is the one scored.
-                        (m + ls.exp() * z) as f32 as f64
-                    })
-                    .collect(),
-                None => m.clone(),
-            };
-            logp.push(gaussian_log_prob(&a, &m, &log_sigma));
-            actions.push(a);
-        }
-        PolicyStep { actions, mean, logp, values }
-    }
-
-    /// (actor means, values) of a batch on libtorch, advancing `state`.
-    fn libtorch_step(&self, obs: &[f32], state: &mut Recurrent) -> (Vec<f32>, Vec<f64>) {
-        let n = obs.len() / self.run.obs_dim;
-        let (hp, hv) = (self.cfg.actor_lstm, self.cfg.critic_lstm);
-        tch::no_grad(|| {
-            let x = tensor2(obs, self.run.obs_dim);
-            let (mu, h, c) = self.actor.forward(&x, &tensor2(&state.h_pi, hp), &tensor2(&state.c_pi, hp));
-            let (v, h2, c2) = self.critic.forward(&x, &tensor2(&state.h_v, hv), &tensor2(&state.c_v, hv));
-            h.view([-1]).copy_data(&mut state.h_pi, n * hp);
-            c.view([-1]).copy_data(&mut state.c_pi, n * hp);
-            h2.view([-1]).copy_data(&mut state.h_v, n * hv);
-            c2.view([-1]).copy_data(&mut state.c_v, n * hv);
-            (to_f32(&mu), to_f32(&v).into_iter().map(f64::from).collect())
-        })
-    }
-
-    /// V of `obs` from the given recurrent critic state (no state update).
-    fn value_of(&self, obs: &[f32], h_v: &[f32], c_v: &[f32]) -> Vec<f64> {
-        if self.cfg.rollout_forward == RolloutForward::Rust {
-            let (mut h, mut c, mut v) = (h_v.to_vec(), c_v.to_vec(), vec![0.0f32; obs.len() / self.run.obs_dim]);
-            self.critic_act.step(obs, &mut h, &mut c, &mut v, &mut Scratch::default());
-            return v.into_iter().map(f64::from).collect();
-        }
-        tch::no_grad(|| {
-            let (v, _, _) = self.critic.forward(
-                &tensor2(obs, self.run.obs_dim),
-                &tensor2(h_v, self.cfg.critic_lstm),
-                &tensor2(c_v, self.cfg.critic_lstm),
-            );
-            to_f32(&v).into_iter().map(f64::from).collect()
-        })
-    }
-
-    fn epoch_rng(&self, epoch: usize, stream: u64) -> ChaCha8Rng {
-        let mut r =
-            ChaCha8Rng::seed_from_u64(splitmix64(self.run.seed.wrapping_add(0x5EED)) ^ splitmix64(epoch as u64));
-        r.set_stream(stream);
-        r
-    }
-
-    /// Collects one epoch and updates the networks; returns its metrics.
-    pub fn train_epoch<E: Env + 'static>(
-        &mut self,
-        envs: &mut VecEnv<E>,
-        mut on_step: impl FnMut(u64),
-    ) -> Result<EpochMetrics, PpoError> {
-        let t_epoch = std::time::Instant::now();
-        let epoch = self.epochs_done;
-        let n = envs.num_envs();
-        if n != self.cfg.num_envs {
-            return Err(PpoError::Config {
-                path: "(in memory)".into(),
-                message: format!("{} environments for a config of {}", n, self.cfg.num_envs),
-            });
-        }
-        let (d, a_dim) = (self.run.obs_dim, self.run.act_dim);
-        let hv = self.cfg.critic_lstm;
-        let t_len = self.cfg.epoch_steps;
-        let mut rng = self.epoch_rng(epoch, 1);
-        let mut buf = Buffer::default();
-        let mut sim_s = 0.0;
-
-        let env_seed = splitmix64(self.run.seed ^ splitmix64(0xE0C0 + epoch as u64));
-        let t0 = std::time::Instant::now();
-        let mut obs = envs.reset(env_seed)?;
-        sim_s += t0.elapsed().as_secs_f64();
-        let mut state = self.zero_state(n);
-        let (mut ep_ret, mut ep_hit) = (vec![0.0; n], vec![false; n]);
-        let (mut returns, mut successes, mut hits) = (Vec::new(), 0u64, 0u64);
-        let mut reward_sum = 0.0;
-
-        for t in 0..t_len {
-            if let Some(norm) = &mut self.normalizer {
-                for o in &obs {
-                    norm.update(o);
-                }
-            }
-            let x = self.prepare_obs(&obs);
-            buf.obs.extend_from_slice(&x);
-            buf.h_pi.extend_from_slice(&state.h_pi);
-            buf.c_pi.extend_from_slice(&state.c_pi);
-            buf.h_v.extend_from_slice(&state.h_v);
-            buf.c_v.extend_from_slice(&state.c_v);
-            let step = self.policy_step(&x, &mut state, Some(&mut rng));
-            for a in &step.actions {
-                buf.actions.extend(a.iter().map(|&v| v as f32));
-            }
-            buf.logp.extend_from_slice(&step.logp);
-            buf.values.extend_from_slice(&step.values);
-
-            let t0 = std::time::Instant::now();
-            let results = envs.step(&step.actions)?;
-            sim_s += t0.elapsed().as_secs_f64();
-            let last = t + 1 == t_len;
-            let mut boot_idx = Vec::new();
-            for (e, r) in results.iter().enumerate() {
-                buf.rewards.push(r.reward);
-                reward_sum += r.reward;
-                ep_ret[e] += r.reward;
-                let hit =
-                    r.info.events.iter().any(|ev| matches!(ev, Event::WaypointHit { .. } | Event::GoalReached { .. }));
-                if hit {
-                    hits += 1;
-                    ep_hit[e] = true;
-                }
-                let done = r.terminated || r.truncated;
-                buf.episode_end.push(done || last);
-                buf.next_values.push(0.0);
-                if done || last {
-                    returns.push(ep_ret[e]);
-                    successes += ep_hit[e] as u64;
-                    ep_ret[e] = 0.0;
-                    ep_hit[e] = false;
-                }
-                if (r.truncated && !r.terminated) || (last && !done) {
-                    boot_idx.push(e);
-                }
-            }
-            // Bootstrap: V(final observation) from the state after this step.
-            if !boot_idx.is_empty() {
-                let fin: Vec<Vec<f64>> = boot_idx
-                    .iter()
-                    .map(|&e| results[e].final_observation.clone().unwrap_or_else(|| results[e].observation.clone()))
-                    .collect();
-                let xo = self.prepare_obs(&fin);
-                let mut h = Vec::new();
-                let mut c = Vec::new();
-                for &e in &boot_idx {
-                    h.extend_from_slice(&state.h_v[e * hv..(e + 1) * hv]);
-                    c.extend_from_slice(&state.c_v[e * hv..(e + 1) * hv]);
-                }
-                let vals = self.value_of(&xo, &h, &c);
-                for (k, &e) in boot_idx.iter().enumerate() {
-                    buf.next_values[t * n + e] = vals[k];
-                }
-            }
-            // Per-environment LSTM reset on termination and truncation.
-            for (e, r) in results.iter().enumerate() {
-                if r.terminated || r.truncated {
-                    state.reset_env(e);
-                }
-            }
-            obs = results.into_iter().map(|r| r.observation).collect();
-            on_step(n as u64);
-        }
-
-        let t_update = std::time::Instant::now();
-        let (adv, ret) = Self::advantages(&self.cfg, &buf, &buf.values, n);
-        let ev = explained_variance(&buf.values, &ret);
-        let stats = self.update(&buf, adv, ret, epoch)?;
-        let update_s = t_update.elapsed().as_secs_f64();
-
-        let steps_epoch = (t_len * n) as u64;
-        self.epochs_done += 1;
-        let wall = t_epoch.elapsed().as_secs_f64();
-        self.sim_s += sim_s;
-        self.update_s += update_s;
-        self.wall_s += wall;
-        let m = EpochMetrics {
-            epoch,
-            steps: self.epochs_done as u64 * steps_epoch,
-            episode_return: mean(&returns),
-            mean_step_reward: reward_sum / steps_epoch as f64,
-            success_rate: successes as f64 / returns.len().max(1) as f64,
-            hits,
-            episodes: returns.len() as u64,
-            policy_loss: stats.policy_loss,
-            value_loss: stats.value_loss,
-            approx_kl: stats.approx_kl,
-            entropy: stats.entropy,
-            clip_fraction: stats.clip_fraction,
-            explained_variance: ev,
-            actor_steps: stats.actor_steps,
-            pi_lr: self.cfg.lr_at(self.cfg.pi_lr, epoch),
-            v_lr: self.cfg.lr_at(self.cfg.v_lr, epoch),
-            steps_per_s: steps_epoch as f64 / wall.max(1e-9),
-        };
-        let _ = (d, a_dim);
-        self.metrics.push(m.clone());
-        Ok(m)
-    }
-
-    /// GAE per environment over the step-major buffer.
-    fn advantages(cfg: &PpoConfig, buf: &Buffer, values: &[f64], n: usize) -> (Vec<f64>, Vec<f64>) {
-        let t_len = buf.rewards.len() / n;
-        let mut adv = vec![0.0; buf.rewards.len()];
-        let mut ret = vec![0.0; buf.rewards.len()];
-        for e in 0..n {
-            let idx: Vec<usize> = (0..t_len).map(|t| t * n + e).collect();
-            let r: Vec<f64> = idx.iter().map(|&i| buf.rewards[i]).collect();
-            let v: Vec<f64> = idx.iter().map(|&i| values[i]).collect();
-            let end: Vec<bool> = idx.iter().map(|&i| buf.episode_end[i]).collect();
-            let nv: Vec<f64> = (0..t_len).map(|t| if end[t] { buf.next_values[idx[t]] } else { v[t + 1] }).collect();
-            let (a, rt) = gae(&r, &v, &nv, &end, cfg.gamma, cfg.gae_lambda);
-            for (k, &i) in idx.iter().enumerate() {
-                adv[i] = a[k];
-                ret[i] = rt[k];
-            }
-        }
-        (adv, ret)
-    }
-
-    /// The update passes. With `update_threads = 2` the actor's pass k runs
-    /// beside the critic's pass k + 1: the two networks share no parameters
-    /// and pass k of the actor only needs the advantages after critic pass
-    /// k, so every operation sees the same inputs in the same order as on
-    /// one thread and the parameters come out bit for bit the same (tested).
-    fn update(&mut self, buf: &Buffer, adv: Vec<f64>, ret: Vec<f64>, epoch: usize) -> Result<UpdateStats, PpoError> {
-        let cfg = self.cfg.clone();
-        let (d, a_dim, hp, hv) = (self.run.obs_dim, self.run.act_dim, cfg.actor_lstm, cfg.critic_lstm);
-        let m = buf.rewards.len();
-        let f32s = |v: &[f64]| Tensor::of_slice(&v.iter().map(|&x| x as f32).collect::<Vec<_>>());
-        let critic_data = CriticData {
-            obs: tensor2(&buf.obs, d),
-            h: tensor2(&buf.h_v, hv),
-            c: tensor2(&buf.c_v, hv),
-            ret: f32s(&ret),
-        };
-        let mut actor_data = ActorData {
-            obs: tensor2(&buf.obs, d),
-            h: tensor2(&buf.h_pi, hp),
-            c: tensor2(&buf.c_pi, hp),
-            actions: tensor2(&buf.actions, a_dim),
-            logp_old: f32s(&buf.logp),
-            adv: f32s(&adv),
-        };
-        let pi_lr = cfg.lr_at(cfg.pi_lr, epoch);
-        let v_lr = cfg.lr_at(cfg.v_lr, epoch);
-        if cfg.reset_optimizer_each_epoch {
-            self.actor_opt.reset();
-            self.critic_opt.reset();
-        }
-        // Every pass's minibatch order up front, drawn as the sequential loop drew them.
-        let mut rng = self.epoch_rng(epoch, 2);
-        let mut order: Vec<i64> = (0..m as i64).collect();
-        let orders: Vec<Vec<i64>> = (0..cfg.update_epochs)
-            .map(|_| {
-                order.shuffle(&mut rng);
-                order.clone()
-            })
-            .collect();
-        let (actor, actor_opt) = (&mut self.actor, &mut self.actor_opt);
-        let (critic, critic_opt) = (&mut self.critic, &mut self.critic_opt);
-        let mut value = (0.0, 0usize);
-        let mut pi = ActorStats::default();
-        let recompute = |critic: &Net, data: &CriticData, actor_data: &mut ActorData| {
-            let values = tch::no_grad(|| {
-                let (v, _, _) = critic.forward(&data.obs, &data.h, &data.c);
-                to_f32(&v).into_iter().map(f64::from).collect::<Vec<f64>>()
-            });
-            let (a, _) = Self::advantages(&cfg, buf, &values, cfg.num_envs);
-            actor_data.adv = f32s(&a);
-        };
-        // Critic pass k + 1 follows actor pass k on one thread and runs
-        // beside it on two; either way it comes after the advantages of pass k.
-        if let Some(first) = orders.first() {
-            critic_pass(critic, critic_opt, &critic_data, first, &cfg, v_lr, &mut value);
-        }
-        for (k, this_pass) in orders.iter().enumerate() {
-            if cfg.recompute_advantages {
-                recompute(critic, &critic_data, &mut actor_data);
-            }
-            let next = orders.get(k + 1);
-            if cfg.update_threads <= 1 {
-                actor_pass(actor, actor_opt, &actor_data, this_pass, &cfg, pi_lr, &mut pi);
-                if let Some(o) = next {
-                    critic_pass(critic, critic_opt, &critic_data, o, &cfg, v_lr, &mut value);
-                }
-                continue;
-            }
-            std::thread::scope(|scope| {
-                // The actor's data goes over as `&mut`: a tch Tensor is Send but not Sync.
-                let (data, cfg_ref, pi_ref) = (&mut actor_data, &cfg, &mut pi);
-                let (actor, actor_opt) = (&mut *actor, &mut *actor_opt);
-                let worker = scope.spawn(move || actor_pass(actor, actor_opt, data, this_pass, cfg_ref, pi_lr, pi_ref));
-                if let Some(o) = next {
-                    critic_pass(critic, critic_opt, &critic_data, o, &cfg, v_lr, &mut value);
-                }
-                worker.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-            });
-        }
-        self.refresh_acting_copies();
-        let k = pi.steps.max(1) as f64;
-        Ok(UpdateStats {
-            policy_loss: pi.policy_loss / k,
-            value_loss: value.0 / value.1.max(1) as f64,
-            approx_kl: if pi.steps > 0 { pi.approx_kl / k } else { pi.approx_kl_last },
-            entropy: if pi.steps > 0 { pi.entropy / k } else { f64::NAN },
-            clip_fraction: pi.clip_fraction / k,
-            actor_steps: pi.steps as u64,
-        })
-    }
-
-    /// Times `passes` update passes over `batches` minibatches of
-    /// `minibatch` synthetic samples (no KL stop) with `threads` update
-    /// threads; returns (samples trained on, seconds).
-    pub fn bench_update(
-        &mut self,
-        minibatch: usize,
-        batches: usize,
-        passes: usize,
-        threads: usize,
-    ) -> Result<(usize, f64), PpoError> {
-        let m = minibatch * batches;
-        let (d, a, hp, hv) = (self.run.obs_dim, self.run.act_dim, self.cfg.actor_lstm, self.cfg.critic_lstm);
-        let wave = |n: usize, k: f32| (0..n).map(|i| (i as f32 * k).sin() * 0.5).collect::<Vec<f32>>();
-        let buf = Buffer {
-            obs: wave(m * d, 0.37),
-            h_pi: wave(m * hp, 0.11),
-            c_pi: wave(m * hp, 0.13),
-            h_v: wave(m * hv, 0.17),
-            c_v: wave(m * hv, 0.19),
-            actions: wave(m * a, 0.23),
-            logp: vec![-3.0; m],
-            values: vec![0.0; m],
-            rewards: vec![0.0; m],
-            next_values: vec![0.0; m],
-            episode_end: vec![false; m],
-        };
-        let adv: Vec<f64> = (0..m).map(|i| ((i as f64) * 0.7).sin()).collect();
-        let ret: Vec<f64> = (0..m).map(|i| ((i as f64) * 0.3).cos()).collect();
-        let saved = self.cfg.clone();
-        self.cfg.update_epochs = passes;
-        self.cfg.update_threads = threads;
-        self.cfg.minibatch_size = minibatch;
-        self.cfg.target_kl = f64::INFINITY;
-        self.cfg.recompute_advantages = false;
-        let t = std::time::Instant::now();
-        let r = self.update(&buf, adv, ret, 0);
-        let secs = t.elapsed().as_secs_f64();
-        self.cfg = saved;
-        r.map(|_| (m * passes, secs))
-    }
-}
-
-/// The critic's inputs to the update, read only by the thread training it.
-struct CriticData {
-    obs: Tensor,
-    h: Tensor,
-    c: Tensor,
-    ret: Tensor,
-}
-
-/// The actor's inputs to the update (`adv` is rewritten between passes
-/// when `recompute_advantages` is on).
-struct ActorData {
-    obs: Tensor,
-    h: Tensor,
-    c: Tensor,
-    actions: Tensor,
-    logp_old: Tensor,
-    adv: Tensor,
-}
-
-/// The actor's running sums over an epoch's update.
-#[derive(Default)]
-struct ActorStats {
-    policy_loss: f64,
-    approx_kl: f64,
-    entropy: f64,
-    clip_fraction: f64,
-    approx_kl_last: f64,
-    steps: usize,
-    /// The KL stop fired: no more actor steps this epoch.
-    stopped: bool,
+/// The actor's share of an update, handed to the second thread whole.
+struct ActorSide<'a> {
+    net: &'a mut Net,
+    opt: &'a mut Adam,
+    data: ActorData,
+    stats: ActorStats,
 }
 
 /// One pass of value regression over the minibatches of `order`; adds
@@ -1021,6 +404,16 @@ fn critic_pass(
         acc.0 += loss.double_value(&[]);
         acc.1 += 1;
     }
+}
+
+/// The clipped surrogate loss -mean(min(r A, clip(r, 1-e, 1+e) A)) and the
+/// clip fraction, for a batch of ratios r and advantages A.
+pub fn clipped_surrogate(ratio: &Tensor, adv: &Tensor, clip: f64) -> (Tensor, Tensor) {
+    let unclipped = ratio * adv;
+    let clipped = ratio.clamp(1.0 - clip, 1.0 + clip) * adv;
+    let loss = -unclipped.min_other(&clipped).mean(Kind::Float);
+    let frac = (ratio - 1.0).abs().gt(clip).to_kind(Kind::Float).mean(Kind::Float);
+    (loss, frac)
 }
 
 /// One pass of the clipped policy objective over the minibatches of
@@ -1070,38 +463,5 @@ fn actor_pass(
         s.clip_fraction += clip_frac.double_value(&[]);
         s.approx_kl_last = kl;
         s.steps += 1;
-    }
-}
-
-#[derive(Default)]
-struct UpdateStats {
-    policy_loss: f64,
-    value_loss: f64,
-    approx_kl: f64,
-    entropy: f64,
-    clip_fraction: f64,
-    actor_steps: u64,
-}
-
-fn mean(v: &[f64]) -> f64 {
-    if v.is_empty() {
-        f64::NAN
-    } else {
-        v.iter().sum::<f64>() / v.len() as f64
-    }
-}
-
-/// 1 - Var(returns - values) / Var(returns).
-pub fn explained_variance(values: &[f64], returns: &[f64]) -> f64 {
-    let var = |x: &[f64]| {
-        let m = mean(x);
-        x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / x.len().max(1) as f64
-    };
-    let diff: Vec<f64> = returns.iter().zip(values).map(|(r, v)| r - v).collect();
-    let vr = var(returns);
-    if vr == 0.0 {
-        f64::NAN
-    } else {
-        1.0 - var(&diff) / vr
     }
 }
