@@ -139,6 +139,10 @@ pub struct TrainArgs {
     /// the authors' Gazebo vehicle) or an MJCF model file; `--model` is an alias.
     #[arg(long = "plant", alias = "model", value_name = "PLANT")]
     pub model: Option<PlantSpec>,
+    /// Stop with an error (exit 1) at the first epoch the critic is dead or the
+    /// hits fall while the return rises (docs/training.md); every output is kept.
+    #[arg(long)]
+    pub strict: bool,
 }
 
 #[derive(clap::Args)]

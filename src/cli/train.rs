@@ -22,6 +22,7 @@ pub fn train(args: TrainArgs) -> Result<()> {
         out: args.out,
         resume: args.resume,
         model: model_path(args.model),
+        strict: args.strict,
     };
     let bar = indicatif::ProgressBar::new(1);
     if let Ok(style) = indicatif::ProgressStyle::with_template(
@@ -29,19 +30,26 @@ pub fn train(args: TrainArgs) -> Result<()> {
     ) {
         bar.set_style(style.progress_chars("=> "));
     }
-    let summary = blimpsim::eval::train::train(&opts, |done, total, last| {
-        bar.set_length(total);
-        bar.set_position(done);
-        if let Some(m) = last {
-            bar.set_message(format!(
-                "epoch {} return {:.1} success {:.2}",
-                m.epoch + 1,
-                m.episode_return,
-                m.success_rate
-            ));
-        }
-    })?;
+    let summary = blimpsim::eval::train::train_with(
+        &opts,
+        |done, total, last| {
+            bar.set_length(total);
+            bar.set_position(done);
+            if let Some(m) = last {
+                bar.set_message(format!(
+                    "epoch {} return {:.1} hits {} EV {:.2} success {:.2}",
+                    m.epoch + 1,
+                    m.episode_return,
+                    m.hits,
+                    m.explained_variance,
+                    m.success_rate
+                ));
+            }
+        },
+        |warning| bar.suspend(|| eprintln!("warning: {warning}")),
+    );
     bar.finish_and_clear();
+    let summary = summary?;
     println!("{}", serde_json::to_string_pretty(&summary).context("serialising the summary")?);
     Ok(())
 }

@@ -11,6 +11,7 @@ use crate::env::turtle::{turtle_env, TurtleConfig};
 use crate::env::vector::VecEnv;
 use crate::mujoco::Model;
 use crate::physics::{Blimp, BlimpConfig};
+use crate::rl::health::{assess, HealthIssue, HealthReport};
 use crate::rl::ppo::{EpisodeMode, EpochMetrics, Ppo, PpoConfig, PpoError, RunInfo};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -32,6 +33,9 @@ pub struct TrainOptions {
     pub out: PathBuf,
     pub resume: bool,
     pub model: PathBuf,
+    /// Stop at the first epoch a learning-health rule fires
+    /// ([`crate::rl::health`]) and fail, once every output is written.
+    pub strict: bool,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -52,6 +56,8 @@ pub enum TrainError {
     Io { what: &'static str, path: String, source: std::io::Error },
     #[error("plotting {path}: {message}")]
     Plot { path: String, message: String },
+    #[error("--strict: {message} (the run in {dir} is kept: metrics.csv, curve.png, training.json, checkpoint.pt, policy.pt)")]
+    Unhealthy { dir: String, message: String },
 }
 
 fn io<'a>(what: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> TrainError + 'a {
@@ -86,6 +92,11 @@ pub struct TrainingSummary {
     pub update_threads: usize,
     pub final_return: f64,
     pub final_success_rate: f64,
+    /// The learning-health verdict ([`crate::rl::health`]).
+    pub health: HealthReport,
+    /// `--strict` stopped the run after this epoch (0-based).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stopped_at_epoch: Option<usize>,
 }
 
 /// The config of a run: the file's (or the paper's) with the CLI overrides.
@@ -184,7 +195,8 @@ fn config_changes(old: &PpoConfig, new: &PpoConfig) -> Vec<String> {
     let mut out = Vec::new();
     for (k, va) in &a {
         let vb = b.get(k);
-        if k == "update_threads" {
+        // Neither changes a number of the training.
+        if k == "update_threads" || k == "health" {
             continue;
         }
         if k == "steps_per_env" {
@@ -201,10 +213,20 @@ fn config_changes(old: &PpoConfig, new: &PpoConfig) -> Vec<String> {
 }
 
 /// Runs (or resumes) a training run; `progress(done, total, last)` after
-/// every vector step and epoch.
+/// every vector step and epoch; a learning-health warning goes to stderr.
 pub fn train(
     opts: &TrainOptions,
+    progress: impl FnMut(u64, u64, Option<&EpochMetrics>),
+) -> Result<TrainingSummary, TrainError> {
+    train_with(opts, progress, |w| eprintln!("warning: {w}"))
+}
+
+/// [`train`] with the learning-health warnings (each rule's first firing)
+/// handed to `warn`.
+pub fn train_with(
+    opts: &TrainOptions,
     mut progress: impl FnMut(u64, u64, Option<&EpochMetrics>),
+    mut warn: impl FnMut(&str),
 ) -> Result<TrainingSummary, TrainError> {
     let base = base_name(opts.base)?;
     let cfg = resolve_config(opts)?;
@@ -269,7 +291,23 @@ pub fn train(
     let total = ppo.cfg.epochs() as u64 * per_epoch;
     let mut done = ppo.epochs_done as u64 * per_epoch;
     progress(done, total, ppo.metrics.last());
-    while ppo.epochs_done < ppo.cfg.epochs() {
+    let mut warned: Vec<HealthIssue> = Vec::new();
+    let mut health = assess(&ppo.metrics, &ppo.cfg.health);
+    let mut stopped_at_epoch = None;
+    loop {
+        for f in &health.flags {
+            if !warned.contains(&f.issue) {
+                warned.push(f.issue);
+                warn(&f.message);
+            }
+        }
+        if opts.strict && !health.healthy {
+            stopped_at_epoch = ppo.epochs_done.checked_sub(1);
+            break;
+        }
+        if ppo.epochs_done >= ppo.cfg.epochs() {
+            break;
+        }
         let m = ppo.train_epoch(&mut vec, |n| {
             done += n;
             progress(done, total, None);
@@ -277,10 +315,12 @@ pub fn train(
         progress(done, total, Some(&m));
         write_metrics(&opts.out, &ppo.metrics)?;
         ppo.save_checkpoint(&ckpt)?;
+        health = assess(&ppo.metrics, &ppo.cfg.health);
     }
     write_metrics(&opts.out, &ppo.metrics)?;
     crate::rl::policy::save_policy(&ppo, &opts.out)?;
-    plot_curve(&opts.out.join("curve.png"), &ppo.metrics, &format!("{} / {} / q ~ {}", opts.env, base, opts.q_dist))?;
+    let title = format!("{} / {} / q ~ {}", opts.env, base, opts.q_dist);
+    plot_curve(&opts.out.join("curve.png"), &ppo.metrics, &title, ppo.cfg.health.ev_threshold)?;
     let last = ppo.metrics.last();
     let plant = match opts.env {
         EnvKind::Blimp => Some(crate::physics::terms::plant_name(&Model::from_xml_path(&opts.model)?)),
@@ -308,10 +348,16 @@ pub fn train(
         update_threads: ppo.cfg.update_threads,
         final_return: last.map(|m| m.episode_return).unwrap_or(f64::NAN),
         final_success_rate: last.map(|m| m.success_rate).unwrap_or(f64::NAN),
+        health,
+        stopped_at_epoch,
     };
     let path = opts.out.join("training.json");
     let text = serde_json::to_string_pretty(&summary).unwrap_or_default() + "\n";
     std::fs::write(&path, text).map_err(io("writing", &path))?;
+    if opts.strict && !summary.health.healthy {
+        let message = summary.health.flags.iter().map(|f| f.message.as_str()).collect::<Vec<_>>().join("; ");
+        return Err(TrainError::Unhealthy { dir: opts.out.display().to_string(), message });
+    }
     Ok(summary)
 }
 
@@ -344,29 +390,43 @@ fn register_font() -> bool {
     })
 }
 
-/// The learning curve: episode return and success rate over env steps.
-pub fn plot_curve(path: &Path, rows: &[EpochMetrics], title: &str) -> Result<(), TrainError> {
+/// The learning curve over environment steps: the episode return, the
+/// waypoint hits (goals) per epoch, the critic's explained variance (with
+/// the dead-critic threshold `ev_threshold` dashed) and the success rate.
+pub fn plot_curve(path: &Path, rows: &[EpochMetrics], title: &str, ev_threshold: f64) -> Result<(), TrainError> {
     use plotters::prelude::*;
     let err = |e: String| TrainError::Plot { path: path.display().to_string(), message: e };
     let text = register_font();
-    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
+    let root = BitMapBackend::new(path, (900, 1000)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-    let (top, bottom) = root.split_vertically(330);
-    let xs: Vec<f64> = rows.iter().map(|r| r.steps as f64).collect();
-    let x_max = xs.last().copied().unwrap_or(1.0).max(1.0);
-    let finite = |v: f64| if v.is_finite() { Some(v) } else { None };
-    let ret: Vec<(f64, f64)> =
-        rows.iter().filter_map(|r| finite(r.episode_return).map(|y| (r.steps as f64, y))).collect();
-    let (lo, hi) = ret.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
-    let (lo, hi) = if lo.is_finite() && hi > lo { (lo, hi) } else { (lo.min(0.0) - 1.0, hi.max(0.0) + 1.0) };
-    let pad = 0.05 * (hi - lo);
-    type Panel<'a, 'b> =
-        (&'a DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>, Vec<(f64, f64)>, (f64, f64), &'a str);
-    let panels: [Panel; 2] = [
-        (&top, ret, (lo - pad, hi + pad), "episode return"),
-        (&bottom, rows.iter().map(|r| (r.steps as f64, r.success_rate)).collect(), (0.0, 1.05), "success rate"),
+    let (top, rest) = root.split_vertically(310);
+    let mut areas = vec![top];
+    areas.extend(rest.split_evenly((3, 1)));
+    let x_max = rows.last().map(|r| r.steps as f64).unwrap_or(1.0).max(1.0);
+    let series = |f: &dyn Fn(&EpochMetrics) -> f64| -> Vec<(f64, f64)> {
+        rows.iter().filter_map(|r| Some(f(r)).filter(|v| v.is_finite()).map(|y| (r.steps as f64, y))).collect()
+    };
+    // y range of a series with 5 % padding (a flat or empty one gets +-1).
+    let span = |pts: &[(f64, f64)], floor: Option<f64>| {
+        let (lo, hi) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
+        let (lo, hi) = if lo.is_finite() && hi > lo { (lo, hi) } else { (lo.min(0.0) - 1.0, hi.max(0.0) + 1.0) };
+        let pad = 0.05 * (hi - lo);
+        (floor.map_or(lo - pad, |f| f.min(lo - pad).max(f)), hi + pad)
+    };
+    let ret = series(&|r| r.episode_return);
+    let hits = series(&|r| r.hits as f64);
+    // Explained variance far below 0 (early epochs) is drawn at -1.
+    let ev: Vec<(f64, f64)> = series(&|r| r.explained_variance).into_iter().map(|(x, y)| (x, y.max(-1.0))).collect();
+    let success = series(&|r| r.success_rate);
+    let ev_lo = ev.iter().map(|p| p.1).fold(0.0f64, f64::min);
+    type Panel<'a> = (Vec<(f64, f64)>, (f64, f64), &'a str, Option<f64>);
+    let panels: [Panel; 4] = [
+        (ret.clone(), span(&ret, None), "episode return", None),
+        (hits.clone(), (0.0, span(&hits, Some(0.0)).1.max(1.0)), "hits per epoch", None),
+        (ev, (ev_lo.min(-0.05) - 0.05, 1.05), "explained variance", Some(ev_threshold)),
+        (success, (0.0, 1.05), "success rate", None),
     ];
-    for (area, pts, (y0, y1), label) in panels {
+    for (area, (pts, (y0, y1), label, line)) in areas.iter().zip(panels) {
         let mut b = ChartBuilder::on(area);
         b.margin(12);
         if text {
@@ -378,6 +438,13 @@ pub fn plot_curve(path: &Path, rows: &[EpochMetrics], title: &str) -> Result<(),
         let mut chart = b.build_cartesian_2d(0.0..x_max, y0..y1).map_err(|e| err(e.to_string()))?;
         if text {
             chart.configure_mesh().x_desc("environment steps").y_desc(label).draw().map_err(|e| err(e.to_string()))?;
+        }
+        if let Some(y) = line {
+            let dashes = (0..40).map(|k| {
+                let x0 = x_max * k as f64 / 40.0;
+                PathElement::new(vec![(x0, y), (x0 + x_max / 80.0, y)], RED.stroke_width(1))
+            });
+            chart.draw_series(dashes).map_err(|e| err(e.to_string()))?;
         }
         chart.draw_series(LineSeries::new(pts, BLUE.stroke_width(2))).map_err(|e| err(e.to_string()))?;
     }

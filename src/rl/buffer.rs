@@ -110,6 +110,35 @@ impl Buffer {
     }
 }
 
+/// Every `stride`-th row of a step-major buffer: observations of `d` and
+/// each network's LSTM state before the step, as tensors.
+pub(super) struct SampledRows {
+    pub obs: Tensor,
+    pub h_pi: Tensor,
+    pub c_pi: Tensor,
+    pub h_v: Tensor,
+    pub c_v: Tensor,
+}
+
+impl Buffer {
+    /// At most `max_rows` rows, evenly spaced (the first included).
+    pub fn sample_rows(&self, d: usize, hp: usize, hv: usize, max_rows: usize) -> SampledRows {
+        let m = self.obs.len() / d.max(1);
+        let stride = m.div_ceil(max_rows.max(1)).max(1);
+        let take = |v: &[f32], cols: usize| {
+            let rows: Vec<f32> = v.chunks_exact(cols).step_by(stride).flatten().copied().collect();
+            tensor2(&rows, cols)
+        };
+        SampledRows {
+            obs: take(&self.obs, d),
+            h_pi: take(&self.h_pi, hp),
+            c_pi: take(&self.c_pi, hp),
+            h_v: take(&self.h_v, hv),
+            c_v: take(&self.c_v, hv),
+        }
+    }
+}
+
 /// Rows of `cols` values as a [rows, cols] tensor.
 pub(super) fn tensor2(v: &[f32], cols: usize) -> Tensor {
     Tensor::of_slice(v).view([(v.len() / cols.max(1)) as i64, cols as i64])

@@ -2,6 +2,7 @@
 //! presets, loading a TOML file merged over a preset, checks whose messages
 //! name the key, the learning-rate schedule and the network shapes.
 
+use super::health::HealthRules;
 use crate::env::api::EnvError;
 use crate::env::blimp_task::{RewardVariant, TrainingConditions};
 use crate::env::EnvKind;
@@ -102,6 +103,9 @@ pub struct PpoConfig {
     pub log_sigma_init: f64,
     /// Gain of the actor's last layer (times tanh's 5/3, Xavier normal).
     pub last_layer_gain: f64,
+    /// Gain of the critic's last layer, the same way (0.425 gives the
+    /// original's N(0, 1/196) for 196 units; 0 starts the critic at V = 0).
+    pub critic_head_gain: f64,
     // --- compute ---
     /// Which forward pass acts in the rollouts: "rust" (the plain-Rust
     /// networks that fly the policies) or "libtorch" (the networks' own,
@@ -115,6 +119,10 @@ pub struct PpoConfig {
     /// 2: the actor's update pass runs beside the critic's next one (the
     /// same numbers as 1, in less wall time on two cores).
     pub update_threads: usize,
+    // --- judging the run ---
+    /// The learning-health rules (`[health]`, [`HealthRules`]): they warn,
+    /// and stop a `--strict` run, but change no number of the training.
+    pub health: HealthRules,
 }
 
 impl PpoConfig {
@@ -162,10 +170,12 @@ impl PpoConfig {
             critic_hidden: if blimp { vec![196, 196, 196] } else { vec![64, 64] },
             log_sigma_init: -1.0,
             last_layer_gain: 0.01,
+            critic_head_gain: 0.6,
             rollout_forward: RolloutForward::Rust,
             torch_threads: 1,
             env_threads: 0,
             update_threads: 2,
+            health: HealthRules::default(),
         }
     }
 
@@ -188,12 +198,60 @@ impl PpoConfig {
     }
 }
 
+/// Keys every config that `train` has written names (its config.toml, a
+/// checkpoint's): a file with all of them is a complete config of its
+/// time, and a key it lacks was added later.
+const WRITTEN_BEFORE_KEYS: &[&str] = &[
+    "preset",
+    "episode_mode",
+    "num_envs",
+    "steps_per_env",
+    "epoch_steps",
+    "gamma",
+    "gae_lambda",
+    "clip_coef",
+    "update_epochs",
+    "minibatch_size",
+    "target_kl",
+    "kl_factor",
+    "norm_adv",
+    "ent_coef",
+    "max_grad_norm",
+    "pi_lr",
+    "v_lr",
+    "lr_final",
+    "recompute_advantages",
+    "reset_optimizer_each_epoch",
+    "normalize_observations",
+    "actor_lstm",
+    "actor_hidden",
+    "critic_lstm",
+    "critic_hidden",
+    "log_sigma_init",
+    "last_layer_gain",
+];
+
+/// For a complete config written before they existed, the keys added
+/// since with the values that do what the trainer did then (a preset's
+/// value may differ): a bundled run's config.toml and an old checkpoint
+/// read as what they ran.
+fn legacy_values() -> toml::Table {
+    let mut t = toml::Table::new();
+    t.insert("critic_head_gain".into(), toml::Value::Float(0.6));
+    t
+}
+
 impl PpoConfig {
     /// Parses a TOML file's text: `preset` picks the defaults, every other
     /// key overrides one; unknown keys are an error.
     pub fn from_toml_str(env: EnvKind, text: &str, path: &str) -> Result<Self, PpoError> {
         let err = |message: String| PpoError::Config { path: path.to_string(), message };
-        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| err(e.to_string()))?;
+        let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| err(e.to_string()))?;
+        if WRITTEN_BEFORE_KEYS.iter().all(|k| table.contains_key(*k)) {
+            for (k, v) in legacy_values() {
+                table.entry(k).or_insert(v);
+            }
+        }
         let base = match table.get("preset") {
             None => Self::paper(env),
             Some(toml::Value::String(s)) if s == "paper" => Self::paper(env),
@@ -236,6 +294,9 @@ impl PpoConfig {
         pos(self.clip_coef, "clip_coef")?;
         pos(self.max_grad_norm, "max_grad_norm")?;
         pos(self.envelope_m, "envelope_m")?;
+        if !(self.critic_head_gain.is_finite() && self.critic_head_gain >= 0.0) {
+            return Err(format!("critic_head_gain = {}: expected a finite value >= 0", self.critic_head_gain));
+        }
         if !self.agreement_bonus.is_finite() {
             return Err(format!("agreement_bonus = {}: must be finite", self.agreement_bonus));
         }
@@ -273,7 +334,7 @@ impl PpoConfig {
         if !(1..=2).contains(&self.update_threads) {
             return Err(format!("update_threads = {}: expected 1 or 2", self.update_threads));
         }
-        Ok(())
+        self.health.validate()
     }
 
     pub fn epochs(&self) -> usize {

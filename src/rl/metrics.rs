@@ -1,5 +1,6 @@
-//! What a training run measures: a row of `metrics.csv` per epoch, the
-//! update's running sums, the rollout's episode tally, explained variance.
+//! What a training run measures: a row of `metrics.csv` per epoch (and
+//! reading one back), the update's running sums, the rollout's episode
+//! tally, explained variance and the moments of values and targets.
 
 use serde::{Deserialize, Serialize};
 
@@ -22,6 +23,25 @@ pub struct EpochMetrics {
     pub entropy: f64,
     pub clip_fraction: f64,
     pub explained_variance: f64,
+    /// Mean and standard deviation of the rollout's values V(s) (what the
+    /// critic predicted, in reward units) and of the value targets it was
+    /// then trained on: a dead critic has a value std near 0 against a
+    /// target std of hundreds.
+    #[serde(default = "nan")]
+    pub value_mean: f64,
+    #[serde(default = "nan")]
+    pub value_std: f64,
+    #[serde(default = "nan")]
+    pub target_mean: f64,
+    #[serde(default = "nan")]
+    pub target_std: f64,
+    /// Fraction of the hidden tanh units' outputs beyond +-0.99 over the
+    /// epoch's rollout inputs ([`super::nets::Net::saturation`]): a
+    /// saturated layer passes no gradient.
+    #[serde(default = "nan")]
+    pub actor_saturation: f64,
+    #[serde(default = "nan")]
+    pub critic_saturation: f64,
     pub actor_steps: u64,
     pub pi_lr: f64,
     pub v_lr: f64,
@@ -30,10 +50,12 @@ pub struct EpochMetrics {
 }
 
 impl EpochMetrics {
-    pub const HEADER: &'static str = "epoch,steps,return,mean_step_reward,success_rate,waypoint_hits,episodes,policy_loss,value_loss,approx_kl,entropy,clip_fraction,explained_variance,actor_steps,pi_lr,v_lr,steps_per_s";
+    /// The columns, the wall clock last (the one that differs between
+    /// identical runs).
+    pub const HEADER: &'static str = "epoch,steps,return,mean_step_reward,success_rate,waypoint_hits,episodes,policy_loss,value_loss,approx_kl,entropy,clip_fraction,explained_variance,value_mean,value_std,target_mean,target_std,actor_saturation,critic_saturation,actor_steps,pi_lr,v_lr,steps_per_s";
     pub fn csv_row(&self) -> String {
         format!(
-            "{},{},{:.6},{:.6},{:.4},{},{},{:.6e},{:.6e},{:.6e},{:.6},{:.6},{:.6},{},{:.6e},{:.6e},{:.1}",
+            "{},{},{:.6},{:.6},{:.4},{},{},{:.6e},{:.6e},{:.6e},{:.6},{:.6},{:.6},{:.6e},{:.6e},{:.6e},{:.6e},{:.6},{:.6},{},{:.6e},{:.6e},{:.1}",
             self.epoch,
             self.steps,
             self.episode_return,
@@ -47,12 +69,70 @@ impl EpochMetrics {
             self.entropy,
             self.clip_fraction,
             self.explained_variance,
+            self.value_mean,
+            self.value_std,
+            self.target_mean,
+            self.target_std,
+            self.actor_saturation,
+            self.critic_saturation,
             self.actor_steps,
             self.pi_lr,
             self.v_lr,
             self.steps_per_s
         )
     }
+
+    /// Reads a metrics.csv by its header's names; columns a file from an
+    /// older version lacks read as NaN (0 for counts).
+    pub fn read_csv(text: &str) -> Result<Vec<Self>, String> {
+        let mut lines = text.lines().filter(|l| !l.trim().is_empty());
+        let header: Vec<&str> = lines.next().ok_or("empty metrics.csv")?.split(',').collect();
+        let col = |name: &str| header.iter().position(|h| *h == name);
+        let mut rows = Vec::new();
+        for (n, line) in lines.enumerate() {
+            let cells: Vec<&str> = line.split(',').collect();
+            if cells.len() != header.len() {
+                return Err(format!("line {}: {} cells for {} columns", n + 2, cells.len(), header.len()));
+            }
+            let f = |name: &str| -> Result<f64, String> {
+                match col(name) {
+                    None => Ok(f64::NAN),
+                    Some(i) => cells[i].parse().map_err(|_| format!("line {}: {name} = '{}'", n + 2, cells[i])),
+                }
+            };
+            let u = |name: &str| -> Result<u64, String> { f(name).map(|v| if v.is_finite() { v as u64 } else { 0 }) };
+            rows.push(Self {
+                epoch: u("epoch")? as usize,
+                steps: u("steps")?,
+                episode_return: f("return")?,
+                mean_step_reward: f("mean_step_reward")?,
+                success_rate: f("success_rate")?,
+                hits: u("waypoint_hits")?,
+                episodes: u("episodes")?,
+                policy_loss: f("policy_loss")?,
+                value_loss: f("value_loss")?,
+                approx_kl: f("approx_kl")?,
+                entropy: f("entropy")?,
+                clip_fraction: f("clip_fraction")?,
+                explained_variance: f("explained_variance")?,
+                value_mean: f("value_mean")?,
+                value_std: f("value_std")?,
+                target_mean: f("target_mean")?,
+                target_std: f("target_std")?,
+                actor_saturation: f("actor_saturation")?,
+                critic_saturation: f("critic_saturation")?,
+                actor_steps: u("actor_steps")?,
+                pi_lr: f("pi_lr")?,
+                v_lr: f("v_lr")?,
+                steps_per_s: f("steps_per_s")?,
+            });
+        }
+        Ok(rows)
+    }
+}
+
+fn nan() -> f64 {
+    f64::NAN
 }
 
 /// The rollout's episode bookkeeping over an epoch: returns of the
@@ -110,6 +190,16 @@ pub(super) struct ActorStats {
     pub stopped: bool,
 }
 
+/// The learner's state as an epoch's rollout found it.
+pub(super) struct LearningHealth {
+    pub explained_variance: f64,
+    /// (mean, std) of the rollout's values and of the value targets.
+    pub value: (f64, f64),
+    pub target: (f64, f64),
+    pub actor_saturation: f64,
+    pub critic_saturation: f64,
+}
+
 /// An epoch's update, averaged over its steps.
 #[derive(Default)]
 pub(super) struct UpdateStats {
@@ -127,6 +217,13 @@ pub(super) fn mean(v: &[f64]) -> f64 {
     } else {
         v.iter().sum::<f64>() / v.len() as f64
     }
+}
+
+/// (mean, standard deviation) of `x` (population; NaN when empty).
+pub fn moments(x: &[f64]) -> (f64, f64) {
+    let m = mean(x);
+    let var = x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / x.len().max(1) as f64;
+    (m, var.sqrt())
 }
 
 /// 1 - Var(returns - values) / Var(returns).

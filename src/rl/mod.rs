@@ -9,6 +9,8 @@
 //!   passes; [`buffer`] - recurrent state and the rollout buffer;
 //!   [`metrics`] - metrics.csv and the update's sums; `passes` - the
 //!   update's passes on one or two threads; [`adam`] - the optimiser.
+//! - [`health`] - the rules that tell a dead critic or a dying learner
+//!   from the metrics.
 //! - [`checkpoint`] - saving and restoring the full training state.
 //! - [`nets`] - the recurrent actor and critic on flat parameters.
 //! - [`policy`] - writing the deployable policy file.
@@ -22,6 +24,7 @@ pub mod blas;
 pub mod buffer;
 pub mod checkpoint;
 pub mod config;
+pub mod health;
 pub mod metrics;
 pub mod nets;
 mod passes;

@@ -63,6 +63,27 @@ impl Net {
         self.params[3 + 2 * n].addmm(&y, &self.params[2 + 2 * n])
     }
 
+    /// The fraction of the hidden tanh layers' outputs with |y| > `limit`
+    /// over a batch (every unit of every layer, each sample): a unit there
+    /// passes less than 1 - limit^2 of its gradient. 0 for a network
+    /// without hidden layers.
+    pub fn saturation(&self, x: &Tensor, h: &Tensor, c: &Tensor, limit: f64) -> f64 {
+        tch::no_grad(|| {
+            let (mut y, _) = self.lstm(x, h, c);
+            let (mut saturated, mut total) = (0.0, 0.0);
+            for l in 0..self.shape.hidden.len() {
+                y = self.params[3 + 2 * l].addmm(&y, &self.params[2 + 2 * l]).tanh();
+                saturated += y.abs().gt(limit).sum(Kind::Float).double_value(&[]);
+                total += y.numel() as f64;
+            }
+            if total > 0.0 {
+                saturated / total
+            } else {
+                0.0
+            }
+        })
+    }
+
     /// (output, h', c') for a batch.
     pub fn forward(&self, x: &Tensor, h: &Tensor, c: &Tensor) -> (Tensor, Tensor, Tensor) {
         let (h2, c2) = self.lstm(x, h, c);

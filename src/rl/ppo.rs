@@ -44,7 +44,7 @@
 
 use super::adam::Adam;
 use super::buffer::{f32_tensor, to_f32, ActorData, Buffer, CriticData};
-use super::metrics::{explained_variance, mean, ActorStats, EpisodeTally, UpdateStats};
+use super::metrics::{explained_variance, mean, moments, ActorStats, EpisodeTally, LearningHealth, UpdateStats};
 use super::nets::Net;
 use crate::env::api::{splitmix64, Env, Event};
 use crate::env::vector::VecEnv;
@@ -90,8 +90,7 @@ impl Ppo {
         let a_shape = cfg.actor_shape(run.obs_dim, run.act_dim);
         let c_shape = cfg.critic_shape(run.obs_dim);
         let a0 = a_shape.init(&mut rng, cfg.last_layer_gain, cfg.log_sigma_init);
-        // The critic's head: the original's N(0, 1/fan_in) (gain 1 Xavier is close).
-        let c0 = c_shape.init(&mut rng, 0.6, 0.0);
+        let c0 = c_shape.init(&mut rng, cfg.critic_head_gain, 0.0);
         let actor =
             Net::from_flat(a_shape, &a0).map_err(|m| PpoError::Config { path: "(in memory)".into(), message: m })?;
         let critic =
@@ -145,7 +144,7 @@ impl Ppo {
 
         let t_update = std::time::Instant::now();
         let (adv, ret) = Self::advantages(&self.cfg, &buf, &buf.values, n);
-        let ev = explained_variance(&buf.values, &ret);
+        let health = self.learning_health(&buf, &ret);
         let stats = self.update(&buf, adv, ret, epoch)?;
         let update_s = t_update.elapsed().as_secs_f64();
 
@@ -168,7 +167,13 @@ impl Ppo {
             approx_kl: stats.approx_kl,
             entropy: stats.entropy,
             clip_fraction: stats.clip_fraction,
-            explained_variance: ev,
+            explained_variance: health.explained_variance,
+            value_mean: health.value.0,
+            value_std: health.value.1,
+            target_mean: health.target.0,
+            target_std: health.target.1,
+            actor_saturation: health.actor_saturation,
+            critic_saturation: health.critic_saturation,
             actor_steps: stats.actor_steps,
             pi_lr: self.cfg.lr_at(self.cfg.pi_lr, epoch),
             v_lr: self.cfg.lr_at(self.cfg.v_lr, epoch),
@@ -265,6 +270,24 @@ impl Ppo {
             }
         }
         (adv, ret)
+    }
+
+    /// What tells a dead or dying learner, measured on the rollout before
+    /// the update: how much of its targets' variance the critic explained,
+    /// the moments of its values and of the targets, and how many hidden
+    /// tanh units of each network sit saturated (on up to 2048 of the
+    /// rollout's inputs, evenly spaced).
+    fn learning_health(&self, buf: &Buffer, targets: &[f64]) -> LearningHealth {
+        const SATURATED: f64 = 0.99;
+        let (d, hp, hv) = (self.run.obs_dim, self.cfg.actor_lstm, self.cfg.critic_lstm);
+        let rows = buf.sample_rows(d, hp, hv, 2048);
+        LearningHealth {
+            explained_variance: explained_variance(&buf.values, targets),
+            value: moments(&buf.values),
+            target: moments(targets),
+            actor_saturation: self.actor.saturation(&rows.obs, &rows.h_pi, &rows.c_pi, SATURATED),
+            critic_saturation: self.critic.saturation(&rows.obs, &rows.h_v, &rows.c_v, SATURATED),
+        }
     }
 
     /// The update passes ([`super::passes`]: with `update_threads = 2` the

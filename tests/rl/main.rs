@@ -7,6 +7,7 @@
 mod common;
 
 mod env;
+mod health;
 mod policy;
 mod ppo;
 mod torch;

@@ -88,6 +88,7 @@ fn opts(out: &Path, config: Option<PathBuf>, steps: u64) -> TrainOptions {
         out: out.to_path_buf(),
         resume: false,
         model: blimpsim::physics::default_model_path(),
+        strict: false,
     }
 }
 
