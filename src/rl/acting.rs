@@ -75,7 +75,7 @@ impl Ppo {
                 let (mut mean, mut v) = (vec![0.0f32; n * self.run.act_dim], vec![0.0f32; n]);
                 self.actor_act.step(obs, &mut state.h_pi, &mut state.c_pi, &mut mean, &mut state.scratch);
                 self.critic_act.step(obs, &mut state.h_v, &mut state.c_v, &mut v, &mut state.scratch);
-                (mean, v.into_iter().map(f64::from).collect())
+                (mean, v.into_iter().map(|o| self.value_stats.denormalise(f64::from(o))).collect())
             }
             RolloutForward::Libtorch => self.libtorch_step(obs, state),
         }
@@ -98,7 +98,7 @@ impl Ppo {
             c.view([-1]).copy_data(&mut state.c_pi, n * hp);
             h2.view([-1]).copy_data(&mut state.h_v, n * hv);
             c2.view([-1]).copy_data(&mut state.c_v, n * hv);
-            (to_f32(&mu), to_f32(&v).into_iter().map(f64::from).collect())
+            (to_f32(&mu), to_f32(&v).into_iter().map(|o| self.value_stats.denormalise(f64::from(o))).collect())
         })
     }
 
@@ -125,7 +125,7 @@ impl Ppo {
         if self.cfg.rollout_forward == RolloutForward::Rust {
             let (mut h, mut c, mut v) = (h_v.to_vec(), c_v.to_vec(), vec![0.0f32; obs.len() / self.run.obs_dim]);
             self.critic_act.step(obs, &mut h, &mut c, &mut v, &mut Scratch::default());
-            return v.into_iter().map(f64::from).collect();
+            return v.into_iter().map(|o| self.value_stats.denormalise(f64::from(o))).collect();
         }
         tch::no_grad(|| {
             let (v, _, _) = self.critic.forward(
@@ -133,7 +133,7 @@ impl Ppo {
                 &tensor2(h_v, self.cfg.critic_lstm),
                 &tensor2(c_v, self.cfg.critic_lstm),
             );
-            to_f32(&v).into_iter().map(f64::from).collect()
+            to_f32(&v).into_iter().map(|o| self.value_stats.denormalise(f64::from(o))).collect()
         })
     }
 }

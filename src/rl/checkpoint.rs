@@ -21,6 +21,10 @@ pub struct CheckpointMeta {
     pub actor_adam_steps: i64,
     pub critic_adam_steps: i64,
     pub normalizer: Option<ObsNormalizer>,
+    /// The value targets' statistics (the identity in checkpoints from
+    /// before value normalisation).
+    #[serde(default)]
+    pub value_stats: super::value_norm::ValueStats,
     pub metrics: Vec<EpochMetrics>,
     pub sim_s: f64,
     pub update_s: f64,
@@ -40,6 +44,7 @@ impl Ppo {
             actor_adam_steps: self.actor_opt.steps,
             critic_adam_steps: self.critic_opt.steps,
             normalizer: self.normalizer.clone(),
+            value_stats: self.value_stats,
             metrics: self.metrics.clone(),
             sim_s: self.sim_s,
             update_s: self.update_s,
@@ -100,6 +105,7 @@ impl Ppo {
         );
         ppo.refresh_acting_copies();
         ppo.normalizer = meta.normalizer;
+        ppo.value_stats = meta.value_stats;
         ppo.epochs_done = meta.epochs_done;
         ppo.metrics = meta.metrics;
         ppo.sim_s = meta.sim_s;

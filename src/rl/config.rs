@@ -36,6 +36,21 @@ pub enum EpisodeMode {
     Cyclic,
 }
 
+/// How the critic's targets are scaled (see [`PpoConfig::value_norm`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ValueNorm {
+    /// The critic regresses the targets in reward units.
+    Off,
+    /// The critic regresses (target - mean) / std with running statistics
+    /// of the targets; V = mean + std x output.
+    Running,
+    /// `running` whose last layer is rescaled whenever the statistics
+    /// change, so V is unchanged by the change (PopArt, van Hasselt et al.
+    /// 2016: adaptive rescaling that preserves the outputs).
+    Popart,
+}
+
 /// The forward pass of the rollouts (see [`PpoConfig::rollout_forward`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -86,6 +101,17 @@ pub struct PpoConfig {
     /// The stop triggers above `kl_factor * target_kl` (original: 1.5).
     pub kl_factor: f64,
     pub norm_adv: bool,
+    /// Every reward is multiplied by this before the advantages and the
+    /// value targets (metrics.csv's returns stay in reward units).
+    pub reward_scale: f64,
+    /// Value-target normalisation: "off", "running" or "popart". Returns of
+    /// order 10^3 against a critic whose Adam step is about its learning
+    /// rate saturate its tanh layers (the dead critic of review-ppo.md 3.1).
+    pub value_norm: ValueNorm,
+    /// The statistics' update per epoch: mean <- (1 - rate) mean + rate x
+    /// the epoch's target mean (likewise the second moment); 1 follows each
+    /// epoch's targets.
+    pub value_norm_rate: f64,
     pub ent_coef: f64,
     pub max_grad_norm: f64,
     pub pi_lr: f64,
@@ -156,6 +182,9 @@ impl PpoConfig {
             target_kl: if blimp { 0.03 } else { f64::INFINITY },
             kl_factor: 1.5,
             norm_adv: true,
+            reward_scale: 1.0,
+            value_norm: ValueNorm::Off,
+            value_norm_rate: 1.0,
             ent_coef: 0.0,
             max_grad_norm: 0.5,
             pi_lr: 5e-5,
@@ -238,6 +267,8 @@ const WRITTEN_BEFORE_KEYS: &[&str] = &[
 fn legacy_values() -> toml::Table {
     let mut t = toml::Table::new();
     t.insert("critic_head_gain".into(), toml::Value::Float(0.6));
+    t.insert("reward_scale".into(), toml::Value::Float(1.0));
+    t.insert("value_norm".into(), toml::Value::String("off".into()));
     t
 }
 
@@ -294,6 +325,10 @@ impl PpoConfig {
         pos(self.clip_coef, "clip_coef")?;
         pos(self.max_grad_norm, "max_grad_norm")?;
         pos(self.envelope_m, "envelope_m")?;
+        pos(self.reward_scale, "reward_scale")?;
+        if !(self.value_norm_rate > 0.0 && self.value_norm_rate <= 1.0) {
+            return Err(format!("value_norm_rate = {}: expected a value in (0, 1]", self.value_norm_rate));
+        }
         if !(self.critic_head_gain.is_finite() && self.critic_head_gain >= 0.0) {
             return Err(format!("critic_head_gain = {}: expected a finite value >= 0", self.critic_head_gain));
         }

@@ -9,6 +9,7 @@
 //!   passes; [`buffer`] - recurrent state and the rollout buffer;
 //!   [`metrics`] - metrics.csv and the update's sums; `passes` - the
 //!   update's passes on one or two threads; [`adam`] - the optimiser.
+//! - [`value_norm`] - the running statistics of a normalised critic's targets.
 //! - [`health`] - the rules that tell a dead critic or a dying learner
 //!   from the metrics.
 //! - [`checkpoint`] - saving and restoring the full training state.
@@ -30,6 +31,7 @@ pub mod nets;
 mod passes;
 pub mod policy;
 pub mod ppo;
+pub mod value_norm;
 
 pub use ppo::{EpisodeMode, Ppo, PpoConfig, PpoError};
 

@@ -95,6 +95,17 @@ impl Net {
         self.forward(&x.index_select(0, idx), &h.index_select(0, idx), &c.index_select(0, idx))
     }
 
+    /// Multiplies the last layer's weights by `scale` and sets its bias b
+    /// to b scale + shift: the output o of every input becomes
+    /// o scale + shift.
+    pub fn rescale_head(&mut self, scale: f64, shift: f64) {
+        let n = self.shape.hidden.len();
+        tch::no_grad(|| {
+            let _ = self.params[2 + 2 * n].g_mul_scalar_(scale);
+            let _ = self.params[3 + 2 * n].g_mul_scalar_(scale).g_add_scalar_(shift);
+        });
+    }
+
     /// The actor's log-sigma, [1, output].
     pub fn log_sigma(&self) -> &Tensor {
         self.params.last().expect("actor has a log-sigma")

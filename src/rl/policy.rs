@@ -18,6 +18,7 @@ pub fn save_policy(ppo: &Ppo, dir: &Path) -> Result<(), PpoError> {
         actor_adam_steps: 0,
         critic_adam_steps: 0,
         normalizer: ppo.normalizer.clone(),
+        value_stats: ppo.value_stats,
         metrics: Vec::new(),
         sim_s: 0.0,
         update_s: 0.0,

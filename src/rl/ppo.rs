@@ -46,6 +46,7 @@ use super::adam::Adam;
 use super::buffer::{f32_tensor, to_f32, ActorData, Buffer, CriticData};
 use super::metrics::{explained_variance, mean, moments, ActorStats, EpisodeTally, LearningHealth, UpdateStats};
 use super::nets::Net;
+use super::value_norm::ValueStats;
 use crate::env::api::{splitmix64, Env, Event};
 use crate::env::vector::VecEnv;
 use crate::policy::Network;
@@ -57,7 +58,7 @@ use tch::{Kind, Tensor};
 // The machinery beside the algorithm, re-exported so `rl::ppo::...` paths keep working.
 pub use super::buffer::{PolicyStep, Recurrent};
 pub use super::checkpoint::{read_checkpoint, write_atomically, CheckpointMeta, CHECKPOINT_FORMAT};
-pub use super::config::{EpisodeMode, PpoConfig, PpoError, RolloutForward};
+pub use super::config::{EpisodeMode, PpoConfig, PpoError, RolloutForward, ValueNorm};
 pub use super::metrics::EpochMetrics;
 // Torch-free types that acting and the sweep configs share with training.
 pub use crate::env::blimp_task::TrainingConditions;
@@ -76,6 +77,9 @@ pub struct Ppo {
     pub(super) actor_act: Network,
     pub(super) critic_act: Network,
     pub normalizer: Option<ObsNormalizer>,
+    /// The value targets' statistics: the critic's output o stands for
+    /// V = mean + std o (the identity unless `value_norm` is on).
+    pub value_stats: ValueStats,
     pub epochs_done: usize,
     pub metrics: Vec<EpochMetrics>,
     pub sim_s: f64,
@@ -109,6 +113,7 @@ impl Ppo {
             actor_act,
             critic_act,
             normalizer,
+            value_stats: ValueStats::default(),
             epochs_done: 0,
             metrics: Vec::new(),
             sim_s: 0.0,
@@ -259,7 +264,7 @@ impl Ppo {
         let mut ret = vec![0.0; buf.rewards.len()];
         for e in 0..n {
             let idx: Vec<usize> = (0..t_len).map(|t| t * n + e).collect();
-            let r: Vec<f64> = idx.iter().map(|&i| buf.rewards[i]).collect();
+            let r: Vec<f64> = idx.iter().map(|&i| buf.rewards[i] * cfg.reward_scale).collect();
             let v: Vec<f64> = idx.iter().map(|&i| values[i]).collect();
             let end: Vec<bool> = idx.iter().map(|&i| buf.episode_end[i]).collect();
             let nv: Vec<f64> = (0..t_len).map(|t| if end[t] { buf.next_values[idx[t]] } else { v[t + 1] }).collect();
@@ -303,9 +308,22 @@ impl Ppo {
         let cfg = self.cfg.clone();
         let (d, a_dim, hp, hv) = (self.run.obs_dim, self.run.act_dim, cfg.actor_lstm, cfg.critic_lstm);
         let m = buf.rewards.len();
-        let (critic_data, actor_data) = buf.update_data(d, a_dim, hp, hv, &adv, &ret);
         let pi_lr = cfg.lr_at(cfg.pi_lr, epoch);
         let v_lr = cfg.lr_at(cfg.v_lr, epoch);
+        // The critic regresses standardised targets: the statistics follow
+        // this epoch's, and PopArt rescales the last layer so that V of
+        // every input is what it was.
+        if cfg.value_norm != ValueNorm::Off {
+            let old = self.value_stats;
+            self.value_stats.update(&ret, cfg.value_norm_rate);
+            let new = self.value_stats;
+            if cfg.value_norm == ValueNorm::Popart {
+                self.critic.rescale_head(old.std() / new.std(), (old.mean - new.mean) / new.std());
+            }
+        }
+        let stats = self.value_stats;
+        let ret: Vec<f64> = ret.iter().map(|&t| stats.normalise(t)).collect();
+        let (critic_data, actor_data) = buf.update_data(d, a_dim, hp, hv, &adv, &ret);
         if cfg.reset_optimizer_each_epoch {
             self.actor_opt.reset();
             self.critic_opt.reset();
@@ -339,7 +357,7 @@ impl Ppo {
                     // The advantages with the critic as it is after its pass k.
                     let values = tch::no_grad(|| {
                         let (v, _, _) = c.net.forward(&c.data.obs, &c.data.h, &c.data.c);
-                        to_f32(&v).into_iter().map(f64::from).collect::<Vec<f64>>()
+                        to_f32(&v).into_iter().map(|o| stats.denormalise(f64::from(o))).collect::<Vec<f64>>()
                     });
                     let (adv, _) = Self::advantages(&cfg, buf, &values, cfg.num_envs);
                     a.data.adv = f32_tensor(&adv);

@@ -11,3 +11,4 @@ mod health;
 mod policy;
 mod ppo;
 mod torch;
+mod value_norm;
