@@ -31,8 +31,11 @@ fn blimpsim_links_no_libtorch() {
     };
     assert!(libs.iter().any(|l| l.starts_with("libmujoco")), "{libs:?}");
     assert!(!links_libtorch(&libs), "blimpsim must start without libtorch: {libs:?}");
-    if let Some(train) = option_env!("CARGO_BIN_EXE_blimpsim-train") {
-        let libs = needed(Path::new(train)).unwrap();
+    // Cargo names the training binary's path even in a build without `rl`,
+    // where its `required-features` keep it from being built.
+    #[cfg(feature = "rl")]
+    {
+        let libs = needed(Path::new(env!("CARGO_BIN_EXE_blimpsim-train"))).unwrap();
         assert!(links_libtorch(&libs), "blimpsim-train trains on libtorch: {libs:?}");
     }
 }
