@@ -2,8 +2,10 @@
 //! moments, normaliser, metrics) in one libtorch file with a JSON `meta`
 //! entry, written atomically so a crash keeps the previous checkpoint.
 
-use super::nets::{Adam, Net};
-use super::ppo::{to_f32, EpochMetrics, ObsNormalizer, Ppo, PpoConfig, PpoError, RunInfo};
+use super::adam::Adam;
+use super::buffer::to_f32;
+use super::nets::Net;
+use super::ppo::{EpochMetrics, ObsNormalizer, Ppo, PpoConfig, PpoError, RunInfo};
 use crate::env::EnvKind;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -19,6 +21,10 @@ pub struct CheckpointMeta {
     pub actor_adam_steps: i64,
     pub critic_adam_steps: i64,
     pub normalizer: Option<ObsNormalizer>,
+    /// The value targets' statistics (the identity in checkpoints from
+    /// before value normalisation).
+    #[serde(default)]
+    pub value_stats: super::value_norm::ValueStats,
     pub metrics: Vec<EpochMetrics>,
     pub sim_s: f64,
     pub update_s: f64,
@@ -38,6 +44,7 @@ impl Ppo {
             actor_adam_steps: self.actor_opt.steps,
             critic_adam_steps: self.critic_opt.steps,
             normalizer: self.normalizer.clone(),
+            value_stats: self.value_stats,
             metrics: self.metrics.clone(),
             sim_s: self.sim_s,
             update_s: self.update_s,
@@ -98,6 +105,7 @@ impl Ppo {
         );
         ppo.refresh_acting_copies();
         ppo.normalizer = meta.normalizer;
+        ppo.value_stats = meta.value_stats;
         ppo.epochs_done = meta.epochs_done;
         ppo.metrics = meta.metrics;
         ppo.sim_s = meta.sim_s;

@@ -7,6 +7,8 @@
 mod common;
 
 mod env;
+mod health;
 mod policy;
 mod ppo;
 mod torch;
+mod value_norm;
