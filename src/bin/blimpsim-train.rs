@@ -48,9 +48,12 @@ enum TrainCommand {
 /// before `main`, sized from `OPENBLAS_NUM_THREADS` or the core count;
 /// libtorch's thread setting does not reach it. On the small matrices of the
 /// paper's networks those threads only spin: a training epoch spent 40 % of
-/// its time in the kernel. So this binary re-executes itself once with one
-/// BLAS thread, unless the variable is set (`blimpsim` sets it when it runs
-/// this binary).
+/// its time in the kernel. OpenMP's team size is likewise read from the
+/// environment, and libtorch's thread setting reaches only the thread that
+/// makes it: two threads each running the critic's minibatch (ops large
+/// enough to go parallel) with a team of two ran 10x slower than with one.
+/// So this binary re-executes itself once with one thread for each, unless
+/// `OPENBLAS_NUM_THREADS` is set (`blimpsim` sets both when it runs it).
 fn pin_blas_threads() {
     use std::os::unix::process::CommandExt;
     if std::env::var_os("OPENBLAS_NUM_THREADS").is_some() {
@@ -59,7 +62,12 @@ fn pin_blas_threads() {
     let Ok(exe) = std::env::current_exe() else { return };
     let mut args = std::env::args_os();
     let arg0 = args.next().unwrap_or_else(|| exe.clone().into_os_string());
-    let err = std::process::Command::new(&exe).arg0(arg0).args(args).env("OPENBLAS_NUM_THREADS", "1").exec();
+    let mut c = std::process::Command::new(&exe);
+    c.arg0(arg0).args(args).env("OPENBLAS_NUM_THREADS", "1");
+    if std::env::var_os("OMP_NUM_THREADS").is_none() {
+        c.env("OMP_NUM_THREADS", "1");
+    }
+    let err = c.exec();
     eprintln!("warning: could not re-run with OPENBLAS_NUM_THREADS=1 ({err}); continuing");
 }
 

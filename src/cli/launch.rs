@@ -72,6 +72,10 @@ pub fn command<I: IntoIterator<Item = OsString>>(args: I) -> Result<Command> {
     if std::env::var_os("OPENBLAS_NUM_THREADS").is_none() {
         c.env("OPENBLAS_NUM_THREADS", "1");
     }
+    // OpenMP's team size, read once per thread: see blimpsim-train's `pin_blas_threads`.
+    if std::env::var_os("OMP_NUM_THREADS").is_none() {
+        c.env("OMP_NUM_THREADS", "1");
+    }
     Ok(c)
 }
 
