@@ -87,6 +87,8 @@ pub struct TrainingSummary {
     pub blas: Option<String>,
     /// `OPENBLAS_NUM_THREADS` as the run saw it (the CLI pins it to 1).
     pub blas_threads: Option<String>,
+    /// `OMP_NUM_THREADS` as the run saw it (the CLI pins it to 1 as well).
+    pub omp_threads: Option<String>,
     pub torch_threads: usize,
     /// 2: the actor's update pass ran beside the critic's next one.
     pub update_threads: usize,
@@ -344,6 +346,7 @@ pub fn train_with(
         reward_variant: ppo.cfg.reward_variant,
         blas: crate::rl::blas::live_blas(),
         blas_threads: std::env::var("OPENBLAS_NUM_THREADS").ok(),
+        omp_threads: std::env::var("OMP_NUM_THREADS").ok(),
         torch_threads: ppo.cfg.torch_threads,
         update_threads: ppo.cfg.update_threads,
         final_return: last.map(|m| m.episode_return).unwrap_or(f64::NAN),

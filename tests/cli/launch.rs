@@ -66,6 +66,10 @@ fn train_runs_the_training_binary() {
     assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
     let summary: serde_json::Value = serde_json::from_slice(&ok.stdout).unwrap();
     assert_eq!(summary["steps_total"], 128);
+    // One BLAS and one OpenMP thread unless the caller chose (launch::command).
+    let threads = |var: &str| std::env::var(var).unwrap_or_else(|_| "1".into());
+    assert_eq!(summary["blas_threads"], threads("OPENBLAS_NUM_THREADS").as_str(), "{summary}");
+    assert_eq!(summary["omp_threads"], threads("OMP_NUM_THREADS").as_str(), "{summary}");
     let fly = crate::common::blimpsim()
         .args(["fly", "--env", "turtle", "--controller", "none", "--json", "--policy"])
         .arg(&out)
