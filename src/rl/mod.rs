@@ -25,6 +25,7 @@ pub mod blas;
 pub mod buffer;
 pub mod checkpoint;
 pub mod config;
+pub mod dense;
 pub mod health;
 pub mod metrics;
 pub mod nets;

@@ -1,0 +1,302 @@
+//! The networks' training arithmetic in plain Rust: a minibatch's forward
+//! pass with its activations kept, and the backward pass into a flat
+//! gradient laid out as the parameters ([`NetShape::layout`]).
+//!
+//! Why: libtorch's update spends about as long on per-operation work
+//! (dispatch, autograd bookkeeping, one memory pass per elementwise op) as
+//! on the GEMMs themselves (docs/training.md, "Where the update's time
+//! goes"). Here each layer is one GEMM (nalgebra's, which runs
+//! `matrixmultiply`'s AVX2/FMA kernels: 64-67 GFLOP/s on the critic's
+//! shapes, as OpenBLAS) and one fused pass for its activation.
+//!
+//! Layout: a minibatch of m rows is held as column-major matrices of
+//! (features x m), each column one sample, which is the same memory as the
+//! row-major (m x features) the buffers hold. A weight stored row-major
+//! [k x n] (y = x W + b) is a column-major (n x k) matrix W^T, so a layer is
+//! Y = W^T X + b.
+
+use crate::policy::NetShape;
+use nalgebra::{DMatrixView, DMatrixViewMut};
+
+/// What a forward pass keeps for its backward pass.
+#[derive(Default)]
+pub struct Activations {
+    rows: usize,
+    /// [x, h] per sample: (input + lstm) x m.
+    xh: Vec<f32>,
+    /// The cell state fed in: lstm x m.
+    c_in: Vec<f32>,
+    /// The gates after their nonlinearities, [i; f; g; o]: 4 lstm x m.
+    gates: Vec<f32>,
+    /// tanh(c'): lstm x m.
+    tanh_c: Vec<f32>,
+    /// h' and then every hidden layer's output.
+    layers: Vec<Vec<f32>>,
+    /// The head's output: output x m.
+    out: Vec<f32>,
+}
+
+impl Activations {
+    /// The network's output of the last forward pass, row-major (m x output).
+    pub fn output(&self) -> &[f32] {
+        &self.out
+    }
+}
+
+/// e^x in f32 to within 2 ulp over the range the activations use (Cephes'
+/// expf: x = n ln 2 + r, a degree-6 polynomial in r, 2^n from the exponent
+/// bits). Written without calls or branches so that a loop over a layer
+/// compiles to vector instructions; libm's expf is a call per element.
+#[inline(always)]
+pub fn exp_f32(x: f32) -> f32 {
+    const LOG2E: f32 = std::f32::consts::LOG2_E;
+    // ln 2 in two parts, so that n ln 2 is exact in its first.
+    const LN2_HI: f32 = 0.693_359_4;
+    const LN2_LO: f32 = -2.121_944_4e-4;
+    // Adding and subtracting 1.5 x 2^23 rounds to the nearest integer.
+    const ROUND: f32 = 12_582_912.0;
+    // max and min, not clamp: clamp's NaN rule keeps the loop scalar.
+    #[allow(clippy::manual_clamp)]
+    let x = x.max(-87.0).min(88.0);
+    let n = (x * LOG2E + ROUND) - ROUND;
+    let r = x - n * LN2_HI - n * LN2_LO;
+    let mut p = 1.987_569_2e-4f32;
+    p = p * r + 1.398_199_9e-3;
+    p = p * r + 8.333_452e-3;
+    p = p * r + 4.166_579_6e-2;
+    p = p * r + 1.666_666_5e-1;
+    p = p * r + 0.5;
+    let y = p * r * r + r + 1.0;
+    y * f32::from_bits(((n as i32 + 127) as u32) << 23)
+}
+
+fn sigmoid(x: f32) -> f32 {
+    1.0 / (1.0 + exp_f32(-x))
+}
+
+/// tanh through one exp: 1 - 2 / (e^{2x} + 1) (|x| > 15 is +-1 to f32's
+/// precision, and the bound keeps e^{2x} finite).
+fn tanh(x: f32) -> f32 {
+    #[allow(clippy::manual_clamp)]
+    let e = exp_f32(2.0 * x.max(-15.0).min(15.0));
+    1.0 - 2.0 / (e + 1.0)
+}
+
+/// Offsets of every parameter block of `shape` in the flat vector.
+fn offsets(shape: &NetShape) -> Vec<usize> {
+    let mut off = Vec::new();
+    let mut at = 0;
+    for (r, c) in shape.layout() {
+        off.push(at);
+        at += r * c;
+    }
+    off
+}
+
+/// Y = W^T X + b for a weight block at `w` (row-major k x n) and a bias at
+/// `b`, X (k x m) column-major; Y (n x m) is overwritten.
+#[allow(clippy::too_many_arguments)]
+fn affine(params: &[f32], w: usize, b: usize, k: usize, n: usize, x: &[f32], m: usize, y: &mut Vec<f32>) {
+    y.resize(n * m, 0.0);
+    for col in y.chunks_exact_mut(n) {
+        col.copy_from_slice(&params[b..b + n]);
+    }
+    let wt = DMatrixView::from_slice(&params[w..w + k * n], n, k);
+    let xv = DMatrixView::from_slice(x, k, m);
+    let mut yv = DMatrixViewMut::from_slice(y, n, m);
+    yv.gemm(1.0, &wt, &xv, 1.0);
+}
+
+/// The forward pass of a minibatch: `x` (m x input), `h` and `c` (m x
+/// lstm), all row-major; keeps what [`backward`] needs in `act`.
+pub fn forward(shape: &NetShape, params: &[f32], x: &[f32], h: &[f32], c: &[f32], act: &mut Activations) {
+    let (ni, nh) = (shape.input, shape.lstm);
+    let m = x.len() / ni;
+    let off = offsets(shape);
+    act.rows = m;
+    act.xh.clear();
+    for (xr, hr) in x.chunks_exact(ni).zip(h.chunks_exact(nh)) {
+        act.xh.extend_from_slice(xr);
+        act.xh.extend_from_slice(hr);
+    }
+    act.c_in.clear();
+    act.c_in.extend_from_slice(c);
+    affine(params, off[0], off[1], ni + nh, 4 * nh, &act.xh, m, &mut act.gates);
+    act.layers.resize_with(shape.hidden.len() + 1, Vec::new);
+    act.tanh_c.resize(nh * m, 0.0);
+    let h2 = &mut act.layers[0];
+    h2.resize(nh * m, 0.0);
+    for s in 0..m {
+        let g = &mut act.gates[s * 4 * nh..(s + 1) * 4 * nh];
+        for v in &mut g[..2 * nh] {
+            *v = sigmoid(*v);
+        }
+        for v in &mut g[2 * nh..3 * nh] {
+            *v = tanh(*v);
+        }
+        for v in &mut g[3 * nh..] {
+            *v = sigmoid(*v);
+        }
+        for u in 0..nh {
+            let c2 = g[nh + u] * act.c_in[s * nh + u] + g[u] * g[2 * nh + u];
+            let tc = tanh(c2);
+            act.tanh_c[s * nh + u] = tc;
+            h2[s * nh + u] = g[3 * nh + u] * tc;
+        }
+    }
+    let mut prev = nh;
+    for (l, &width) in shape.hidden.iter().enumerate() {
+        let (done, rest) = act.layers.split_at_mut(l + 1);
+        affine(params, off[2 + 2 * l], off[3 + 2 * l], prev, width, &done[l], m, &mut rest[0]);
+        for v in rest[0].iter_mut() {
+            *v = tanh(*v);
+        }
+        prev = width;
+    }
+    let n = shape.hidden.len();
+    affine(params, off[2 + 2 * n], off[3 + 2 * n], prev, shape.output, &act.layers[n], m, &mut act.out);
+}
+
+/// `dst` (cols x rows) = the transpose of `src` (rows x cols), both
+/// column-major. The GEMMs take contiguous operands only: nalgebra's path
+/// for small dimensions misreads strided views.
+fn transpose_into(src: &[f32], rows: usize, cols: usize, dst: &mut Vec<f32>) {
+    dst.resize(rows * cols, 0.0);
+    for (j, col) in src.chunks_exact(rows).enumerate() {
+        for (i, v) in col.iter().enumerate() {
+            dst[j + i * cols] = *v;
+        }
+    }
+}
+
+/// dW^T (n x k) = dY X^T and db = the row sums of dY, written into `grad`.
+#[allow(clippy::too_many_arguments)]
+fn affine_grads(
+    grad: &mut [f32],
+    w: usize,
+    b: usize,
+    k: usize,
+    n: usize,
+    x: &[f32],
+    dy: &[f32],
+    m: usize,
+    xt_buf: &mut Vec<f32>,
+) {
+    transpose_into(x, k, m, xt_buf);
+    let xt = DMatrixView::from_slice(xt_buf, m, k);
+    let dyv = DMatrixView::from_slice(dy, n, m);
+    let mut dw = DMatrixViewMut::from_slice(&mut grad[w..w + k * n], n, k);
+    dw.gemm(1.0, &dyv, &xt, 0.0);
+    let db = &mut grad[b..b + n];
+    db.fill(0.0);
+    for col in dy.chunks_exact(n) {
+        for (d, v) in db.iter_mut().zip(col) {
+            *d += v;
+        }
+    }
+}
+
+/// dX (k x m) = W dY: the gradient reaching a layer's input (W as a
+/// contiguous copy: nalgebra's `gemm_tr` takes dot products, not the GEMM
+/// kernel).
+#[allow(clippy::too_many_arguments)]
+fn input_grad(
+    params: &[f32],
+    w: usize,
+    k: usize,
+    n: usize,
+    dy: &[f32],
+    m: usize,
+    dx: &mut Vec<f32>,
+    w_buf: &mut Vec<f32>,
+) {
+    dx.resize(k * m, 0.0);
+    transpose_into(&params[w..w + k * n], n, k, w_buf);
+    let wv = DMatrixView::from_slice(w_buf, k, n);
+    let dyv = DMatrixView::from_slice(dy, n, m);
+    let mut dxv = DMatrixViewMut::from_slice(dx, k, m);
+    dxv.gemm(1.0, &wv, &dyv, 0.0);
+}
+
+/// Scratch space of [`backward`], kept between minibatches.
+#[derive(Default)]
+pub struct Scratch {
+    dy: Vec<f32>,
+    dx: Vec<f32>,
+    transposed: Vec<f32>,
+}
+
+/// The gradient of sum(d_out . output) over the last forward pass's
+/// minibatch with respect to every parameter, written into `grad` (laid out
+/// as the parameters; a log-sigma block, which the forward pass does not
+/// use, is left as it is). `d_out` is row-major (m x output).
+pub fn backward(
+    shape: &NetShape,
+    params: &[f32],
+    act: &Activations,
+    d_out: &[f32],
+    grad: &mut [f32],
+    scratch: &mut Scratch,
+) {
+    let (ni, nh, m) = (shape.input, shape.lstm, act.rows);
+    let off = offsets(shape);
+    let n = shape.hidden.len();
+    let mut width = shape.output;
+    let mut prev = if n == 0 { nh } else { shape.hidden[n - 1] };
+    scratch.dy.clear();
+    scratch.dy.extend_from_slice(d_out);
+    // The head, then the hidden layers from the top: dY -> dW, db, dX.
+    for l in (0..=n).rev() {
+        let (w, b) = (off[2 + 2 * l], off[3 + 2 * l]);
+        affine_grads(grad, w, b, prev, width, &act.layers[l], &scratch.dy, m, &mut scratch.transposed);
+        input_grad(params, w, prev, width, &scratch.dy, m, &mut scratch.dx, &mut scratch.transposed);
+        std::mem::swap(&mut scratch.dy, &mut scratch.dx);
+        if l > 0 {
+            // Through the tanh of layer l's input (hidden layer l - 1's output).
+            for (d, y) in scratch.dy.iter_mut().zip(&act.layers[l]) {
+                *d *= 1.0 - y * y;
+            }
+            width = prev;
+            prev = if l >= 2 { shape.hidden[l - 2] } else { nh };
+        }
+    }
+    // scratch.dy is dh' (lstm x m): through the cell to the gates' inputs.
+    let dh = &scratch.dy;
+    let dg = &mut scratch.dx;
+    dg.resize(4 * nh * m, 0.0);
+    for s in 0..m {
+        let g = &act.gates[s * 4 * nh..(s + 1) * 4 * nh];
+        let d = &mut dg[s * 4 * nh..(s + 1) * 4 * nh];
+        for u in 0..nh {
+            let (i, f, gg, o) = (g[u], g[nh + u], g[2 * nh + u], g[3 * nh + u]);
+            let tc = act.tanh_c[s * nh + u];
+            let dhv = dh[s * nh + u];
+            let dc = dhv * o * (1.0 - tc * tc);
+            d[u] = dc * gg * i * (1.0 - i);
+            d[nh + u] = dc * act.c_in[s * nh + u] * f * (1.0 - f);
+            d[2 * nh + u] = dc * i * (1.0 - gg * gg);
+            d[3 * nh + u] = dhv * tc * o * (1.0 - o);
+        }
+    }
+    affine_grads(grad, off[0], off[1], ni + nh, 4 * nh, &act.xh, dg, m, &mut scratch.transposed);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exp_f32_is_within_two_ulp_and_tanh_sigmoid_follow() {
+        let mut x = -87.0f32;
+        while x < 88.0 {
+            let want = f64::from(x).exp();
+            let err = (f64::from(exp_f32(x)) - want).abs() / want;
+            assert!(err < 2.0 * f64::from(f32::EPSILON), "exp({x}): relative error {err:e}");
+            x += 0.001;
+        }
+        for x in [-30.0f32, -3.0, -0.5, 0.0, 1e-3, 0.7, 4.0, 30.0] {
+            assert!((tanh(x) - x.tanh()).abs() < 1e-6, "tanh({x})");
+            assert!((sigmoid(x) - 1.0 / (1.0 + (-x).exp())).abs() < 1e-6, "sigmoid({x})");
+        }
+    }
+}

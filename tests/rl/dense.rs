@@ -1,0 +1,58 @@
+//! The plain-Rust training arithmetic (`rl::dense`) against libtorch's
+//! autograd on the same networks: the output and every parameter's
+//! gradient of sum(d_out . output).
+
+use blimpsim::policy::NetShape;
+use blimpsim::rl::dense::{backward, forward, Activations, Scratch};
+use blimpsim::rl::nets::Net;
+use rand::{Rng, SeedableRng};
+use tch::{Kind, Tensor};
+
+fn check(shape: NetShape, rows: usize, seed: u64) {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    // A large head gain so the head's gradient is not tiny next to the rest.
+    let params = shape.init(&mut rng, 1.0, -0.5);
+    let mut rand_vec = |n: usize, scale: f32| -> Vec<f32> { (0..n).map(|_| rng.random_range(-scale..scale)).collect() };
+    let x = rand_vec(rows * shape.input, 2.0);
+    let h = rand_vec(rows * shape.lstm, 0.8);
+    let c = rand_vec(rows * shape.lstm, 1.5);
+    let d_out = rand_vec(rows * shape.output, 1.0);
+
+    let mut act = Activations::default();
+    forward(&shape, &params, &x, &h, &c, &mut act);
+    let mut grad = vec![0.0f32; params.len()];
+    backward(&shape, &params, &act, &d_out, &mut grad, &mut Scratch::default());
+
+    let net = Net::from_flat(shape.clone(), &params).unwrap();
+    let t = |v: &[f32], cols: usize| Tensor::of_slice(v).view([rows as i64, cols as i64]);
+    let (out, _, _) = net.forward(&t(&x, shape.input), &t(&h, shape.lstm), &t(&c, shape.lstm));
+    (&out * t(&d_out, shape.output)).sum(Kind::Float).backward();
+    let want_out = Vec::<f32>::from(out.detach().view([-1]));
+    let mut buf = None;
+    let want_grad = Vec::<f32>::from(net.flat_grad_into(&mut buf));
+
+    let worst = |a: &[f32], b: &[f32]| {
+        let scale = b.iter().fold(0f32, |m, v| m.max(v.abs())).max(1e-3);
+        a.iter().zip(b).map(|(p, q)| (p - q).abs() / scale).fold(0f32, f32::max)
+    };
+    assert!(worst(act.output(), &want_out) < 2e-5, "output off by {}", worst(act.output(), &want_out));
+    // Block by block, each against its own largest entry.
+    let mut at = 0;
+    for (i, (r, cols)) in shape.layout().into_iter().enumerate() {
+        let n = r * cols;
+        let last_is_sigma = shape.log_sigma && i + 1 == shape.layout().len();
+        if !last_is_sigma {
+            let e = worst(&grad[at..at + n], &want_grad[at..at + n]);
+            assert!(e < 1e-4, "{shape:?} block {i} ({r} x {cols}): gradient off by {e} of its largest entry");
+        }
+        at += n;
+    }
+}
+
+#[test]
+fn dense_matches_autograd_on_the_critic_and_actor_shapes() {
+    // The paper's blimp critic and actor, and a net without hidden layers.
+    check(NetShape { input: 8, lstm: 196, hidden: vec![196, 196, 196], output: 1, log_sigma: false }, 128, 1);
+    check(NetShape { input: 8, lstm: 64, hidden: vec![64, 64, 64], output: 4, log_sigma: true }, 64, 2);
+    check(NetShape { input: 3, lstm: 5, hidden: vec![], output: 2, log_sigma: false }, 7, 3);
+}
