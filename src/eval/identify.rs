@@ -17,6 +17,7 @@
 
 use super::controllers::ControllerKind;
 use super::fly::{fly, FlyError, FlyOptions, Protocol};
+use crate::env::BaseController;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -116,6 +117,51 @@ pub struct FlightFigures {
     /// Steps from the 5th waypoint hit to the end of the run.
     pub t_steps: Option<usize>,
     pub hits: usize,
+}
+
+/// A base controller's altitude channels (elevator, servo, thrust) driven
+/// open loop by a logged flight's own errors, against the logged commands:
+/// the rms difference (ours - logged) per coil leg and over the flight.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CommandReplay {
+    /// Per leg (between waypoint hits): steps and rms [elevator, servo, thrust].
+    pub legs: Vec<(usize, [f64; 3])>,
+    pub all: [f64; 3],
+}
+
+/// Feeds `base` the planar distance and altitude error of every logged
+/// sample (the logged command of row k from the position of row k - `lag`),
+/// resetting it at every hit as the authors' test.py did, and compares its
+/// altitude channels with the logged ones. The yaw error is not in the logs
+/// (no heading) and is fed as 0: the yaw loop is a separate controller.
+/// A check of a runtime against the authors' code on their own data, free
+/// of any plant.
+pub fn replay_altitude_commands(samples: &[Sample], base: &mut dyn BaseController, lag: usize) -> CommandReplay {
+    use crate::env::blimp_errors as be;
+    let mut errors = vec![0.0; be::LEN];
+    let rms = |s: [f64; 3], n: usize| s.map(|v| (v / n.max(1) as f64).sqrt());
+    let (mut legs, mut leg, mut all) = (Vec::new(), ([0.0; 3], 0usize), ([0.0; 3], 0usize));
+    base.reset();
+    for k in lag..samples.len() {
+        if k > lag && samples[k - 1].goal_m != samples[k].goal_m {
+            legs.push((leg.1, rms(leg.0, leg.1)));
+            leg = ([0.0; 3], 0);
+            base.reset();
+        }
+        let (p, g) = (samples[k - lag].position_m, samples[k].goal_m);
+        errors[be::PLANAR_DISTANCE_M] = (g[0] - p[0]).hypot(g[1] - p[1]);
+        errors[be::ALTITUDE_ERROR_M] = g[2] - p[2];
+        let out = base.command(&errors);
+        for c in 0..3 {
+            let d = out[c + 1] - samples[k].command[c + 1];
+            leg.0[c] += d * d;
+            all.0[c] += d * d;
+        }
+        leg.1 += 1;
+        all.1 += 1;
+    }
+    legs.push((leg.1, rms(leg.0, leg.1)));
+    CommandReplay { legs, all: rms(all.0, all.1) }
 }
 
 /// Altitude-error bin edges, m (goal minus blimp).

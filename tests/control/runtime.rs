@@ -489,3 +489,29 @@ fn controllers_are_send_trait_objects() {
     let names: Vec<&str> = cs.iter().map(|c| c.name()).collect();
     assert_eq!(names, ["hinf", "pid", "hinf", "pid"]);
 }
+
+/// The H-infinity altitude channels as the authors' test ran them (trims,
+/// mode switch at the waypoint altitude, clamps, the descend mode running
+/// the ascend design, the state reset at every hit): fed the errors of
+/// the authors' logged flight (`Hinf1_W0_B1`, q = 1) open loop, our runtime
+/// gives the logged elevator, servo and thrust within a few hundredths over
+/// the whole flight (measured 0.040 / 0.060 / 0.025 rms). A one-step shift
+/// of the errors, or the paper's separate descend design, is visibly worse.
+#[test]
+fn hinf_altitude_channels_reproduce_the_authors_logged_commands() {
+    use blimpsim::eval::identify::{read_gazebo_csv, replay_altitude_commands};
+    let log =
+        read_gazebo_csv(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/gazebo-logs/Hinf1_W0_B1.csv"))
+            .unwrap();
+    let mut hinf = HinfBlimp::new(designs()).unwrap();
+    let r = replay_altitude_commands(&log, &mut hinf, 0);
+    assert_eq!(r.legs.len(), 19, "19 legs between the 18 hits and the end");
+    let [elevator, servo, thrust] = r.all;
+    assert!(elevator < 0.05 && servo < 0.07 && thrust < 0.03, "rms {:?}", r.all);
+    let shifted = replay_altitude_commands(&log, &mut hinf, 1);
+    assert!(shifted.all[1] > 2.0 * servo, "lag 1: {:?}", shifted.all);
+    let opts = HinfBlimpOptions { descend: DescendDesign::PaperModel, ..HinfBlimpOptions::default() };
+    let mut paper = HinfBlimp::with_options(designs(), opts).unwrap();
+    let p = replay_altitude_commands(&log, &mut paper, 0);
+    assert!(p.all[1] > 2.0 * servo && p.all[2] > 2.0 * thrust, "paper descend design: {:?}", p.all);
+}
