@@ -118,17 +118,21 @@ pub struct TrainArgs {
     /// Training distribution of q: const:Q, uniform:A,B (or A:B) or beta:A,B.
     #[arg(long = "q-dist")]
     pub q_dist: String,
-    /// Parallel environments [default: the paper's, 7 blimp / 8 turtle].
+    /// Parallel environments [default: the preset's, 7 blimp / 8 turtle].
     #[arg(long)]
     pub envs: Option<usize>,
-    /// Steps per environment [default: the paper's, 86400 blimp / 50000 turtle].
+    /// Steps per environment [default: the preset's; blimp 864000 (original, default) or 86400 (paper), turtle 50000].
     #[arg(long)]
     pub steps_per_env: Option<u64>,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// PPO config (TOML; `preset = "original"` for the authors' values).
+    /// PPO config (TOML): any key of the preset overridden (docs/training.md).
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// The values a config starts from: original (the authors' code as it ran),
+    /// paper (the paper's text) or default (what learns best here).
+    #[arg(long, value_parser = ["original", "paper", "default"])]
+    pub preset: Option<String>,
     /// Run directory.
     #[arg(long)]
     pub out: PathBuf,

@@ -22,6 +22,7 @@ pub fn train(args: TrainArgs) -> Result<()> {
         out: args.out,
         resume: args.resume,
         model: model_path(args.model),
+        preset: args.preset,
         strict: args.strict,
     };
     let bar = indicatif::ProgressBar::new(1);

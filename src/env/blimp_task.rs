@@ -85,6 +85,29 @@ pub struct BlimpRewardWeights {
     /// logs of paper runs are unchanged.
     #[serde(default = "paper_agreement_bonus", skip_serializing_if = "is_paper_agreement_bonus")]
     pub agreement_bonus: f64,
+    /// Which form of Delta rule 5 (extra backward tilt while descending)
+    /// applies: the paper's H-infinity form, or the PID form the authors'
+    /// code used under the PID base. Not written when it is the paper's.
+    #[serde(default, skip_serializing_if = "Rule5Form::is_hinf")]
+    pub rule5: Rule5Form,
+}
+
+/// The two forms of Delta rule 5 in the authors' code (PNE:921-928): each
+/// base controller's saturated descent command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Rule5Form {
+    /// -0.5 if u_eta = -1, u_eps = 0.5 and a_eps > 0.7 (the paper's text).
+    #[default]
+    Hinf,
+    /// -0.5 if u_eta = -1, u_eps = -1 and a_eps > -0.8 (the PID form).
+    Pid,
+}
+
+impl Rule5Form {
+    fn is_hinf(&self) -> bool {
+        *self == Self::Hinf
+    }
 }
 
 fn paper_agreement_bonus() -> f64 {
@@ -106,6 +129,7 @@ impl Default for BlimpRewardWeights {
             track_l: 5.0,
             track_yaw: 2.0,
             agreement_bonus: paper_agreement_bonus(),
+            rule5: Rule5Form::Hinf,
         }
     }
 }
@@ -118,6 +142,18 @@ pub fn tracking_reward(rel: &Relative, w: &BlimpRewardWeights) -> f64 {
     let l = (rel.distance_m / DISTANCE_MAX_M).min(1.0);
     let th = (rel.yaw_error_rad.abs() / PI).min(1.0);
     -(w.track_z * z + w.track_l * l + w.track_yaw * th)
+}
+
+/// The tracking reward of `variant` on scaled task states (s_z, s_l,
+/// s_theta) in [-1, 1], as the authors' code computed it from the noisy
+/// observation (PNE:893-897): with |z| = |s_z|, l = (s_l + 1) / 2 and
+/// |theta| = |s_theta|, the same formulas as [`tracking_reward_of`].
+pub fn tracking_reward_from_scaled(variant: RewardVariant, s: [f64; 3], w: &BlimpRewardWeights) -> f64 {
+    let (z, l, th) = (s[0].abs(), 0.5 * (s[1] + 1.0), s[2].abs());
+    match variant {
+        RewardVariant::Paper => -(w.track_z * z + w.track_l * l + w.track_yaw * th),
+        RewardVariant::Original => w.track_z * (1.0 - z) + w.track_l * (2.0 - 2.0 * l) + w.track_yaw * (1.0 - th),
+    }
 }
 
 /// Which tracking reward: the paper's text or the original code's.
@@ -172,13 +208,23 @@ pub fn delta_penalty(a: &[f64; 4], u: &[f64; 4]) -> Penalty {
 
 /// [`delta_penalty`] with rule 4 worth `agreement_bonus` instead of +1.
 pub fn delta_penalty_with(a: &[f64; 4], u: &[f64; 4], agreement_bonus: f64) -> Penalty {
+    delta_penalty_of(a, u, agreement_bonus, Rule5Form::Hinf)
+}
+
+/// Delta(a, u) with rule 4 worth `agreement_bonus` and rule 5 in `rule5`'s
+/// form (the PID form: u_eta = -1, u_eps = -1 and a_eps > -1 + 0.4 / 2).
+pub fn delta_penalty_of(a: &[f64; 4], u: &[f64; 4], agreement_bonus: f64, rule5: Rule5Form) -> Penalty {
     let (z, e, s, t) = (ch::RUDDER, ch::ELEVATOR, ch::SERVO, ch::THRUST);
+    let rule5_fired = match rule5 {
+        Rule5Form::Hinf => (u[e] + 1.0).abs() < EQ_TOL && (u[s] - 0.5).abs() < EQ_TOL && a[s] > 0.7,
+        Rule5Form::Pid => (u[e] + 1.0).abs() < EQ_TOL && (u[s] + 1.0).abs() < EQ_TOL && a[s] > -0.8,
+    };
     let fired = [
         a[z] * u[z] < 0.0 && (a[z] - u[z]).abs() > PENALTY_SIMILARITY,
         a[e] * u[e] < 0.0 && (a[e] - u[e]).abs() > PENALTY_SIMILARITY,
         a[s] * a[t] > 0.0,
         a[s] * u[s] > 0.0,
-        (u[e] + 1.0).abs() < EQ_TOL && (u[s] - 0.5).abs() < EQ_TOL && a[s] > 0.7,
+        rule5_fired,
     ];
     let values = [-0.5, -0.5, -0.5, agreement_bonus, -0.5];
     let total = fired.iter().zip(values).filter(|(f, _)| **f).map(|(_, v)| v).sum();
@@ -197,7 +243,7 @@ pub fn blimp_reward_terms(
     vec![
         RewardTerm::new("success", w.success, if triggered { 1.0 } else { 0.0 }),
         RewardTerm::new("track", w.track, tracking_reward(rel, w)),
-        RewardTerm::new("penalty", w.penalty, delta_penalty_with(a, u, w.agreement_bonus).total),
+        RewardTerm::new("penalty", w.penalty, delta_penalty_of(a, u, w.agreement_bonus, w.rule5).total),
     ]
 }
 

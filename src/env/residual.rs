@@ -4,7 +4,11 @@
 //! Per step t the agent sees s_t = (task observation, u_t, q_t) and answers
 //! a_t; the wrapper mixes a_t with the same u_t and q_t it showed, hands the
 //! mixed command to the task, then queries the base controller for u_{t+1}
-//! on the new errors and draws q_{t+1}.
+//! on the new errors and draws q_{t+1}. With
+//! [`MixedEnv::set_observe_previous_command`] the observation after step t
+//! shows u_t and q_t instead, the ones the step was mixed with, as the
+//! authors' code did (PNE:722-749): the agent is mixed with u and q it has
+//! not seen.
 
 use super::api::{check_action, BoxSpace, Env, EnvError, Event, Observation, RewardTerm, StepInfo, StepResult};
 use super::mixer::{mix, QDistribution, QMode};
@@ -66,6 +70,10 @@ pub struct MixedEnv<T: ResidualTask> {
     q: f64,
     step: u64,
     ready: bool,
+    /// Observe the u and q of the step just taken (see the module doc).
+    observe_previous: bool,
+    /// The u and q the last step was mixed with (shown when `observe_previous`).
+    previous: Option<(Vec<f64>, f64)>,
 }
 
 /// Stream of the q sampler inside a seed, separate from the task's streams so
@@ -85,7 +93,15 @@ impl<T: ResidualTask> MixedEnv<T> {
             q: 0.0,
             step: 0,
             ready: false,
+            observe_previous: false,
+            previous: None,
         }
+    }
+
+    /// Shows the agent the u and q of the step just taken rather than those
+    /// its next action is mixed with (the authors' one-step-old u and q).
+    pub fn set_observe_previous_command(&mut self, on: bool) {
+        self.observe_previous = on;
     }
 
     pub fn task(&self) -> &T {
@@ -126,8 +142,16 @@ impl<T: ResidualTask> MixedEnv<T> {
 
     fn observation(&mut self) -> Observation {
         let mut obs = self.task.observe();
-        obs.extend_from_slice(&self.u);
-        obs.push(self.q);
+        match (&self.previous, self.observe_previous) {
+            (Some((u, q)), true) => {
+                obs.extend_from_slice(u);
+                obs.push(*q);
+            }
+            _ => {
+                obs.extend_from_slice(&self.u);
+                obs.push(self.q);
+            }
+        }
         obs
     }
 }
@@ -155,6 +179,7 @@ impl<T: ResidualTask> Env for MixedEnv<T> {
         self.query_base()?;
         self.step = 0;
         self.ready = true;
+        self.previous = None;
         Ok(self.observation())
     }
 
@@ -187,6 +212,9 @@ impl<T: ResidualTask> Env for MixedEnv<T> {
         let reward = info.reward();
 
         let done = outcome.terminated || outcome.truncated;
+        if self.observe_previous {
+            self.previous = Some((self.u.clone(), self.q));
+        }
         if done {
             self.ready = false;
         } else {

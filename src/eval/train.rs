@@ -12,7 +12,8 @@ use crate::env::vector::VecEnv;
 use crate::mujoco::Model;
 use crate::physics::{Blimp, BlimpConfig};
 use crate::rl::health::{assess, HealthIssue, HealthReport};
-use crate::rl::ppo::{EpisodeMode, EpochMetrics, Ppo, PpoConfig, PpoError, RunInfo};
+use crate::env::blimp_task::Rule5Form;
+use crate::rl::ppo::{EpisodeMode, EpochMetrics, Ppo, PpoConfig, PpoError, Rule5Choice, RunInfo};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -33,6 +34,9 @@ pub struct TrainOptions {
     pub out: PathBuf,
     pub resume: bool,
     pub model: PathBuf,
+    /// The preset (`original`, `paper`, `default`): the values a config's
+    /// keys override; a config's own `preset` key must agree with it.
+    pub preset: Option<String>,
     /// Stop at the first epoch a learning-health rule fires
     /// ([`crate::rl::health`]) and fail, once every output is written.
     pub strict: bool,
@@ -97,13 +101,21 @@ pub struct TrainingSummary {
     /// `--strict` stopped the run after this epoch (0-based).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stopped_at_epoch: Option<usize>,
+    /// Every hyperparameter of the run as TOML (what config.toml holds;
+    /// `PpoConfig::from_toml_str` reads it back, infinities included).
+    pub config_toml: String,
 }
 
 /// The config of a run: the file's (or the paper's) with the CLI overrides.
 pub fn resolve_config(opts: &TrainOptions) -> Result<PpoConfig, TrainError> {
     let mut cfg = match &opts.config {
-        Some(p) => PpoConfig::load(opts.env, p)?,
-        None => PpoConfig::paper(opts.env),
+        Some(p) => PpoConfig::load_with_preset(opts.env, p, opts.preset.as_deref())?,
+        None => {
+            let name = opts.preset.as_deref().unwrap_or("default");
+            PpoConfig::preset(name, opts.env).ok_or_else(|| {
+                TrainError::Option(format!("--preset {name}: expected one of {}", PpoConfig::PRESETS.join(", ")))
+            })?
+        }
     };
     if let Some(n) = opts.envs {
         cfg.num_envs = n;
@@ -122,6 +134,42 @@ fn base_name(b: ControllerKind) -> Result<&'static str, TrainError> {
     }
 }
 
+/// Whether a training episode ends at its first hit (goal) under `mode`
+/// with `base` ([`EpisodeMode::ByBase`]: not under PID, as the authors'
+/// PID agent trained).
+pub fn terminates_on_hit(mode: EpisodeMode, base: ControllerKind) -> bool {
+    match mode {
+        EpisodeMode::TerminateOnHit => true,
+        EpisodeMode::Cyclic => false,
+        EpisodeMode::ByBase => base != ControllerKind::Pid,
+    }
+}
+
+/// The blimp task a run trains on: the training task with the config's
+/// episode rule, reward options, failure penalty, envelope, thrust cap and
+/// conditions (the agent's command lag is the wrapper's, set per env).
+pub fn blimp_training_config(cfg: &PpoConfig, base: ControllerKind) -> BlimpNavConfig {
+    let mut nav = BlimpNavConfig::training();
+    nav.terminate_on_hit = terminates_on_hit(cfg.episode_mode, base);
+    nav.reward_variant = cfg.reward_variant;
+    nav.failure_penalty = cfg.failure_penalty;
+    nav.max_waypoint_distance_m = cfg.envelope_m.is_finite().then_some(cfg.envelope_m);
+    nav.applied_thrust_max = (cfg.training_thrust_max < 1.0).then_some(cfg.training_thrust_max);
+    nav.reward.agreement_bonus = cfg.agreement_bonus;
+    nav.tracking_on_observation = cfg.tracking_on_observation;
+    nav.reward.rule5 = match (cfg.rule5, base) {
+        (Rule5Choice::ByBase, ControllerKind::Pid) => Rule5Form::Pid,
+        _ => Rule5Form::Hinf,
+    };
+    if cfg.randomize_conditions.random_wind() {
+        nav.wind = WindSetting::Random { max_horizontal_mps: 1.0, max_vertical_mps: 0.1, turbulence: true };
+    }
+    if cfg.randomize_conditions.random_buoyancy() {
+        nav.buoyancy = BuoyancySetting::Random { low: 0.9, high: 1.1 };
+    }
+    nav
+}
+
 /// The training environments of a run (q drawn every step).
 pub fn training_envs(
     env: EnvKind,
@@ -131,27 +179,17 @@ pub fn training_envs(
     model: &Path,
 ) -> Result<Vec<Box<dyn Env>>, TrainError> {
     let mut out: Vec<Box<dyn Env>> = Vec::new();
-    let terminate = cfg.episode_mode == EpisodeMode::TerminateOnHit;
+    let terminate = terminates_on_hit(cfg.episode_mode, base);
     match env {
         EnvKind::Blimp => {
             let model = Arc::new(Model::from_xml_path(model)?);
-            let mut nav = BlimpNavConfig::training();
-            nav.terminate_on_hit = terminate;
-            nav.reward_variant = cfg.reward_variant;
-            nav.failure_penalty = cfg.failure_penalty;
-            nav.max_waypoint_distance_m = Some(cfg.envelope_m);
-            nav.applied_thrust_max = (cfg.training_thrust_max < 1.0).then_some(cfg.training_thrust_max);
-            nav.reward.agreement_bonus = cfg.agreement_bonus;
-            if cfg.randomize_conditions.random_wind() {
-                nav.wind = WindSetting::Random { max_horizontal_mps: 1.0, max_vertical_mps: 0.1, turbulence: true };
-            }
-            if cfg.randomize_conditions.random_buoyancy() {
-                nav.buoyancy = BuoyancySetting::Random { low: 0.9, high: 1.1 };
-            }
+            let nav = blimp_training_config(cfg, base);
             for _ in 0..cfg.num_envs {
                 let blimp = Blimp::new(Arc::clone(&model), &BlimpConfig::default())?;
                 let b = base_controller(env, base)?;
-                out.push(Box::new(blimp_nav_env(nav.clone(), blimp, b, q, QMode::PerStep)?));
+                let mut e = blimp_nav_env(nav.clone(), blimp, b, q, QMode::PerStep)?;
+                e.set_observe_previous_command(cfg.observe_previous_command);
+                out.push(Box::new(e));
             }
         }
         EnvKind::Turtle => {
@@ -166,7 +204,9 @@ pub fn training_envs(
             let tc = TurtleConfig { terminate_on_success: terminate, ..TurtleConfig::training() };
             for _ in 0..cfg.num_envs {
                 let b = base_controller(env, base)?;
-                out.push(Box::new(turtle_env(tc.clone(), b, q, QMode::PerStep)?));
+                let mut e = turtle_env(tc.clone(), b, q, QMode::PerStep)?;
+                e.set_observe_previous_command(cfg.observe_previous_command);
+                out.push(Box::new(e));
             }
         }
     }
@@ -350,6 +390,7 @@ pub fn train_with(
         final_success_rate: last.map(|m| m.success_rate).unwrap_or(f64::NAN),
         health,
         stopped_at_epoch,
+        config_toml: ppo.cfg.to_toml(),
     };
     let path = opts.out.join("training.json");
     let text = serde_json::to_string_pretty(&summary).unwrap_or_default() + "\n";

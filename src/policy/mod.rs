@@ -162,6 +162,14 @@ impl Policy {
         Self { run, config_toml, actor, normalizer }
     }
 
+    /// The policy trained seeing the u and q of the step just taken
+    /// (`observe_previous_command` in its config): the environment it acts
+    /// in must show them so too.
+    pub fn observes_previous_command(&self) -> bool {
+        let table: Option<toml::Table> = self.config_toml.parse().ok();
+        table.and_then(|t| t.get("observe_previous_command").and_then(|v| v.as_bool())).unwrap_or(false)
+    }
+
     pub fn obs_dim(&self) -> usize {
         self.actor.shape().input
     }

@@ -11,7 +11,18 @@
 //!   vectorised runner with the policy in the loop;
 //! - `policy_forward_tch_us`: the bundled blimp actor's forward pass for one
 //!   batched step of 7 environments on tch, the figure
-//!   `crate::policy::bench` measures in plain Rust on the same inputs.
+//!   `crate::policy::bench` measures in plain Rust on the same inputs;
+//! - `ppo_update_gflops`, `ppo_update_2threads_gflops`: the two update
+//!   rates times the update's floating-point work per sample
+//!   ([`update_flops_per_sample`]);
+//! - `sgemm_peak_gflops` (one 1024^3 sgemm through libtorch's BLAS on one
+//!   thread), `sgemm_peak_2threads_gflops` (one on each of two threads at
+//!   once) and `sgemm_critic_gates_gflops` (the critic's LSTM gate product
+//!   of a 128-sample minibatch, [128 x 204] x [204 x 784]): the limits the
+//!   update is measured against, as ratios;
+//! - `projected_training_s`: the wall time of a training at the default
+//!   preset's scale (7 x 864 000 blimp steps, 450 epochs of 20 passes over
+//!   13 440 samples) from the rollout and two-thread update rates.
 
 use super::buffer::Buffer;
 use super::ppo::{Ppo, PpoConfig, PpoError, RunInfo};
@@ -24,7 +35,7 @@ use std::time::Instant;
 
 /// A learner with the paper's blimp networks (obs 8, actions 4) for timing.
 pub fn blimp_learner(num_envs: usize) -> Result<Ppo, super::PpoError> {
-    let mut cfg = PpoConfig::paper(EnvKind::Blimp);
+    let mut cfg = PpoConfig::default_preset(EnvKind::Blimp);
     cfg.num_envs = num_envs;
     cfg.epoch_steps = 256;
     cfg.steps_per_env = 256;
@@ -117,6 +128,56 @@ pub fn tch_forward_us(rounds: usize) -> Result<f64, super::PpoError> {
     Ok(best)
 }
 
+/// Floating-point operations of one sample in one update pass: the
+/// critic's and the actor's forward and backward (multiply-adds as 2;
+/// the activations and Adam, linear in the parameters, left out). The
+/// forward of a layer of k inputs and n outputs is 2kn; its backward 2kn
+/// for the weights' gradient plus 2kn for its input's, except the LSTM
+/// gate layer, whose input (observation and stored state) needs none.
+pub fn update_flops_per_sample(cfg: &PpoConfig, obs_dim: usize, act_dim: usize) -> f64 {
+    let net = |shape: crate::policy::NetShape| {
+        let mut layers = vec![(shape.input + shape.lstm, 4 * shape.lstm)];
+        let mut prev = shape.lstm;
+        for &h in &shape.hidden {
+            layers.push((prev, h));
+            prev = h;
+        }
+        layers.push((prev, shape.output));
+        let gemm = |&(k, n): &(usize, usize)| 2.0 * (k * n) as f64;
+        let forward: f64 = layers.iter().map(gemm).sum();
+        let input_grads: f64 = layers[1..].iter().map(gemm).sum();
+        2.0 * forward + input_grads
+    };
+    net(cfg.critic_shape(obs_dim)) + net(cfg.actor_shape(obs_dim, act_dim))
+}
+
+/// GFLOP/s of a [m x k] x [k x n] sgemm through libtorch (its BLAS) on
+/// `threads` threads at once, each its own product, best of `rounds`.
+pub fn sgemm_gflops(m: usize, k: usize, n: usize, threads: usize, rounds: usize) -> f64 {
+    let once = || {
+        let a = tch::Tensor::randn(&[m as i64, k as i64], (tch::Kind::Float, tch::Device::Cpu));
+        let b = tch::Tensor::randn(&[k as i64, n as i64], (tch::Kind::Float, tch::Device::Cpu));
+        let mut out = a.mm(&b);
+        // Enough repetitions for about 0.2 s on a 50 GFLOP/s core.
+        let reps = ((1e10 / (2.0 * (m * k * n) as f64)) as usize).clamp(1, 100_000);
+        let t = Instant::now();
+        for _ in 0..reps {
+            out = a.mm_out(&mut out, &b);
+        }
+        std::hint::black_box(&out);
+        2.0 * (m * k * n * reps) as f64 / t.elapsed().as_secs_f64() / 1e9
+    };
+    let mut best = 0.0f64;
+    for _ in 0..rounds.max(1) {
+        let total: f64 = std::thread::scope(|scope| {
+            let workers: Vec<_> = (0..threads.max(1)).map(|_| scope.spawn(once)).collect();
+            workers.into_iter().map(|w| w.join().unwrap_or(0.0)).sum()
+        });
+        best = best.max(total);
+    }
+    best
+}
+
 /// The PPO figures as (name, value, unit), best of `rounds`: the
 /// rollout through `envs` (7 blimp environments for the reported figure).
 pub fn figures<E: Env + 'static>(
@@ -129,12 +190,28 @@ pub fn figures<E: Env + 'static>(
     for r in 0..rounds.max(1) {
         roll = roll.max(rollout_rate(envs, 300, r as u64)?);
     }
+    let cfg = PpoConfig::default_preset(EnvKind::Blimp);
+    let flops = update_flops_per_sample(&cfg, 8, 4);
+    let peak = sgemm_gflops(1024, 1024, 1024, 1, rounds);
+    let peak2 = sgemm_gflops(1024, 1024, 1024, 2, rounds);
+    let gates = sgemm_gflops(128, 8 + cfg.critic_lstm, 4 * cfg.critic_lstm, 1, rounds);
+    // The default preset's training: every epoch's rollout, then its passes.
+    let steps = (cfg.epochs() * cfg.epoch_steps * cfg.num_envs) as f64;
+    let sample_passes = steps * cfg.update_epochs as f64;
+    let projected = steps / roll + sample_passes / upd2;
     Ok(vec![
         ("ppo_rollout_steps_per_s", roll, "env-steps/s"),
         ("ppo_inference_steps_per_s", inf, "env-steps/s"),
         ("ppo_update_samples_per_s", upd, "samples/s"),
         ("ppo_update_2threads_samples_per_s", upd2, "samples/s"),
         ("policy_forward_tch_us", forward_us, "us/step"),
+        ("ppo_update_mflop_per_sample", flops / 1e6, "MFLOP"),
+        ("ppo_update_gflops", upd * flops / 1e9, "GFLOP/s"),
+        ("ppo_update_2threads_gflops", upd2 * flops / 1e9, "GFLOP/s"),
+        ("sgemm_peak_gflops", peak, "GFLOP/s"),
+        ("sgemm_peak_2threads_gflops", peak2, "GFLOP/s"),
+        ("sgemm_critic_gates_gflops", gates, "GFLOP/s"),
+        ("projected_training_s", projected, "s"),
     ])
 }
 

@@ -34,6 +34,65 @@ pub enum EpisodeMode {
     TerminateOnHit,
     /// Waypoints cycle (turtle: a new goal is drawn) until the time limit.
     Cyclic,
+    /// As the authors trained each agent: cyclic under the PID base (their
+    /// PID agent's `test_mode`), terminate-on-hit under any other.
+    ByBase,
+}
+
+/// What the actor's advantage is (see [`PpoConfig::advantage`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Advantage {
+    /// GAE: sum_k (gamma lambda)^k delta_{t+k}, the lambda-return minus V.
+    Gae,
+    /// The lambda-return itself, no state baseline (the authors' code,
+    /// RLY/buffer.py:75-79); with normalisation over the buffer its mean
+    /// is the only baseline.
+    LambdaReturn,
+}
+
+/// What the critic regresses (see [`PpoConfig::value_target`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ValueTarget {
+    /// The lambda-return (GAE + V).
+    LambdaReturn,
+    /// The discounted reward-to-go, bootstrapped with V where a path is
+    /// cut (the authors' code, RLY/buffer.py:101-105).
+    RewardToGo,
+}
+
+/// Over what the advantages are normalised (see [`PpoConfig::norm_adv`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AdvNormScope {
+    /// Each minibatch (CleanRL's).
+    Minibatch,
+    /// The whole epoch's buffer, once (the authors' code, RLY/buffer.py:113).
+    Buffer,
+}
+
+/// What a minibatch above the KL threshold does (see [`PpoConfig::kl_rule`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KlRule {
+    /// The actor stops for the rest of the epoch; KL by the k3 estimator
+    /// mean((r - 1) - log r) (CleanRL's).
+    StopEpoch,
+    /// That minibatch's step is skipped and the pass goes on; KL by the k1
+    /// estimator mean(log pi_old - log pi) (the authors' code,
+    /// RLY/my_ppo.py:140, 163-171).
+    SkipMinibatch,
+}
+
+/// Which form of the Delta rule 5 a blimp agent is trained with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Rule5Choice {
+    /// The paper's (H-infinity) form for every base.
+    Hinf,
+    /// The base controller's own (the authors' code: the PID form under PID).
+    ByBase,
 }
 
 /// How the critic's targets are scaled (see [`PpoConfig::value_norm`]).
@@ -59,21 +118,30 @@ pub enum RolloutForward {
     Libtorch,
 }
 
-/// Every hyperparameter of a training run. Defaults: the paper's table for
-/// the environment ([`PpoConfig::paper`]); `preset = "original"` gives the
-/// authors' stored values ([`PpoConfig::original`]).
+/// Every hyperparameter of a training run. A preset gives them all
+/// ([`PpoConfig::preset`]: `original`, `paper`, `default`); a TOML file
+/// overrides any of them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PpoConfig {
-    /// "paper" or "original": the defaults the other keys override.
+    /// "original", "paper" or "default": the defaults the other keys override.
     pub preset: String,
     // --- environment-facing ---
     pub episode_mode: EpisodeMode,
     /// Blimp tracking reward: "paper" (the text) or "original" (+14 offset).
     pub reward_variant: RewardVariant,
+    /// Blimp: the tracking term from the noisy observation the agent sees
+    /// next (the authors' code), not from the noise-free state.
+    pub tracking_on_observation: bool,
+    /// The agent observes the u and q of the step just taken, one step
+    /// older than those its action is mixed with (the authors' code).
+    pub observe_previous_command: bool,
+    /// Blimp: the form of Delta rule 5, "hinf" or "by_base".
+    pub rule5: Rule5Choice,
     /// Blimp: reward added on a failure (ground, divergence, envelope).
     pub failure_penalty: f64,
-    /// Blimp: farther than this from the waypoint fails the episode, m.
+    /// Blimp: farther than this from the waypoint fails the episode, m
+    /// (inf: no envelope, as the authors' env).
     pub envelope_m: f64,
     /// Blimp: the conditions each episode draws (see [`TrainingConditions`]).
     pub randomize_conditions: TrainingConditions,
@@ -92,15 +160,24 @@ pub struct PpoConfig {
     // --- PPO ---
     pub gamma: f64,
     pub gae_lambda: f64,
+    /// The actor's advantage: "gae" or "lambda_return".
+    pub advantage: Advantage,
+    /// The critic's target: "lambda_return" or "reward_to_go".
+    pub value_target: ValueTarget,
     pub clip_coef: f64,
     /// Passes over the buffer per epoch (N_update).
     pub update_epochs: usize,
     pub minibatch_size: usize,
-    /// Approximate-KL threshold (inf disables the early stop).
+    /// Approximate-KL threshold (inf disables the rule).
     pub target_kl: f64,
-    /// The stop triggers above `kl_factor * target_kl` (original: 1.5).
+    /// The rule fires above `kl_factor * target_kl` (original: 1.5).
     pub kl_factor: f64,
+    /// "stop_epoch" or "skip_minibatch".
+    pub kl_rule: KlRule,
+    /// Normalise the advantages (mean 0, std 1)...
     pub norm_adv: bool,
+    /// ...over "minibatch" or "buffer".
+    pub adv_norm_scope: AdvNormScope,
     /// Every reward is multiplied by this before the advantages and the
     /// value targets (metrics.csv's returns stay in reward units).
     pub reward_scale: f64,
@@ -118,24 +195,28 @@ pub struct PpoConfig {
     pub v_lr: f64,
     /// Both learning rates reach this at the last epoch (geometric decay).
     pub lr_final: f64,
+    /// Recompute the advantages with the critic after each of its passes
+    /// (what the authors' code meant to do; there it was a no-op).
     pub recompute_advantages: bool,
+    /// Rebuild both Adam optimisers every epoch (the authors' code).
     pub reset_optimizer_each_epoch: bool,
     pub normalize_observations: bool,
     // --- networks ---
     pub actor_lstm: usize,
+    /// The tanh layers after the LSTM (the paper's table and the authors'
+    /// code: two).
     pub actor_hidden: Vec<usize>,
     pub critic_lstm: usize,
     pub critic_hidden: Vec<usize>,
     pub log_sigma_init: f64,
     /// Gain of the actor's last layer (times tanh's 5/3, Xavier normal).
     pub last_layer_gain: f64,
-    /// Gain of the critic's last layer, the same way (0.425 gives the
+    /// Gain of the critic's last layer, the same way (0.4253 gives the
     /// original's N(0, 1/196) for 196 units; 0 starts the critic at V = 0).
     pub critic_head_gain: f64,
     // --- compute ---
     /// Which forward pass acts in the rollouts: "rust" (the plain-Rust
-    /// networks that fly the policies) or "libtorch" (the networks' own,
-    /// which trained the bundled agents: it reproduces their metrics.csv).
+    /// networks that fly the policies) or "libtorch" (the networks' own).
     /// The two agree to about 1e-7, so runs differ only by that much.
     pub rollout_forward: RolloutForward,
     /// libtorch intra-op threads (1 measured fastest for these sizes).
@@ -151,37 +232,69 @@ pub struct PpoConfig {
     pub health: HealthRules,
 }
 
+/// The critic head gain that gives the authors' N(0, 1/H) head for H = 196
+/// hidden units: Xavier's std is gain x 5/3 x sqrt(2 / (H + 1)).
+pub const ORIGINAL_CRITIC_HEAD_GAIN: f64 = 0.425_345;
+
 impl PpoConfig {
-    /// The paper's table.
-    pub fn paper(env: EnvKind) -> Self {
+    /// The preset names, in the order `--preset` lists them.
+    pub const PRESETS: [&'static str; 3] = ["original", "paper", "default"];
+
+    /// The preset `name` for `env`.
+    pub fn preset(name: &str, env: EnvKind) -> Option<Self> {
+        match name {
+            "original" => Some(Self::original(env)),
+            "paper" => Some(Self::paper(env)),
+            "default" => Some(Self::default_preset(env)),
+            _ => None,
+        }
+    }
+
+    /// The authors' code as it ran (review-ppo.md section 1; for the
+    /// turtle turtlebot/scripts/RL.py, its PPO the blimp's MyPPO): 864 000
+    /// steps per blimp environment (450 epochs of 1920), clip 0.5 (turtle
+    /// 0.25), LSTM and two tanh layers, the lambda-return as the advantage
+    /// normalised over the buffer once per epoch (their per-pass
+    /// recomputation never took effect), the reward-to-go as the critic's
+    /// target, Adam rebuilt every epoch, a minibatch above 1.5 x 0.02 of k1
+    /// KL skipped, the +14-offset tracking reward with 10 d / 173.2 on the
+    /// noisy observation, u and q one step old, H-infinity agents
+    /// terminate-on-hit and PID agents cyclic, the PID form of rule 5 under
+    /// PID, no failure penalty and no envelope, the critic's head
+    /// N(0, 1/196). What it cannot be: their environments ran on across
+    /// epochs and here each epoch starts from a reset (for an exact
+    /// checkpoint); their rollout chained the 7 environments through one
+    /// LSTM sequence (a bug, review-ppo.md D11); the ground still fails a
+    /// blimp episode.
+    pub fn original(env: EnvKind) -> Self {
         let blimp = env == EnvKind::Blimp;
         Self {
-            preset: "paper".into(),
-            // The paper ends an episode on the first hit. For the blimp that
-            // pays for lingering: the Delta rule-4 bonus (+10 a step while
-            // agent and controller tilt the servo alike) is worth up to
-            // 10 / (1 - gamma) = 1000 against the 500 of a hit, and the
-            // terminate-on-hit agent learned to delay its hits. Cyclic
-            // waypoints remove that incentive and trained the better blimp
-            // agents (docs/training.md); the turtle keeps the paper's mode.
-            episode_mode: if blimp { EpisodeMode::Cyclic } else { EpisodeMode::TerminateOnHit },
-            reward_variant: RewardVariant::Paper,
-            failure_penalty: if blimp { -100.0 } else { 0.0 },
-            envelope_m: 173.2,
+            preset: "original".into(),
+            episode_mode: EpisodeMode::ByBase,
+            reward_variant: RewardVariant::Original,
+            tracking_on_observation: true,
+            observe_previous_command: true,
+            rule5: Rule5Choice::ByBase,
+            failure_penalty: 0.0,
+            envelope_m: f64::INFINITY,
+            randomize_conditions: TrainingConditions::Nominal,
             training_thrust_max: 1.0,
             agreement_bonus: 1.0,
-            randomize_conditions: TrainingConditions::Nominal,
             num_envs: if blimp { 7 } else { 8 },
-            steps_per_env: if blimp { 86_400 } else { 50_000 },
+            steps_per_env: if blimp { 864_000 } else { 50_000 },
             epoch_steps: if blimp { 1920 } else { 1000 },
             gamma: if blimp { 0.99 } else { 0.999 },
             gae_lambda: if blimp { 0.9 } else { 0.95 },
-            clip_coef: 0.2,
+            advantage: Advantage::LambdaReturn,
+            value_target: ValueTarget::RewardToGo,
+            clip_coef: if blimp { 0.5 } else { 0.25 },
             update_epochs: 20,
             minibatch_size: if blimp { 128 } else { 100 },
-            target_kl: if blimp { 0.03 } else { f64::INFINITY },
+            target_kl: if blimp { 0.02 } else { f64::INFINITY },
             kl_factor: 1.5,
+            kl_rule: KlRule::SkipMinibatch,
             norm_adv: true,
+            adv_norm_scope: AdvNormScope::Buffer,
             reward_scale: 1.0,
             value_norm: ValueNorm::Off,
             value_norm_rate: 1.0,
@@ -191,15 +304,15 @@ impl PpoConfig {
             v_lr: 1e-4,
             lr_final: 1e-5,
             recompute_advantages: false,
-            reset_optimizer_each_epoch: false,
+            reset_optimizer_each_epoch: true,
             normalize_observations: false,
             actor_lstm: if blimp { 64 } else { 24 },
-            actor_hidden: if blimp { vec![64, 64, 64] } else { vec![24, 24] },
+            actor_hidden: if blimp { vec![64, 64] } else { vec![24, 24] },
             critic_lstm: if blimp { 196 } else { 64 },
-            critic_hidden: if blimp { vec![196, 196, 196] } else { vec![64, 64] },
+            critic_hidden: if blimp { vec![196, 196] } else { vec![64, 64] },
             log_sigma_init: -1.0,
             last_layer_gain: 0.01,
-            critic_head_gain: 0.6,
+            critic_head_gain: ORIGINAL_CRITIC_HEAD_GAIN,
             rollout_forward: RolloutForward::Rust,
             torch_threads: 1,
             env_threads: 0,
@@ -208,21 +321,41 @@ impl PpoConfig {
         }
     }
 
-    /// The authors' stored configs: clip 0.5, target KL 0.02 (blimp), the
-    /// optimiser rebuilt every epoch, advantages recomputed every pass, no
-    /// advantage normalisation, the original reward.
-    pub fn original(env: EnvKind) -> Self {
+    /// The paper's text where it differs from the authors' code, the code
+    /// where the text is silent: 86 400 steps per blimp environment (its
+    /// "N_step"), GAE (its "GAE smoothing"), a KL threshold of 0.03 (the
+    /// code's 1.5 x 0.02), the tracking reward -(2|z| + 5 l + 2|theta|)
+    /// with l in [0, 1], the current u and q in the observation (its s_t),
+    /// every agent terminate-on-hit ("the environment resets when the
+    /// waypoint is triggered"), rule 5 in its one (H-infinity) form. Calm
+    /// air and nominal buoyancy: the text says both are randomised every
+    /// episode (tex:598) and then recommends training without disturbance
+    /// (tex:804), which its Table II agents did.
+    pub fn paper(env: EnvKind) -> Self {
         let blimp = env == EnvKind::Blimp;
         Self {
-            preset: "original".into(),
-            clip_coef: 0.5,
-            target_kl: if blimp { 0.02 } else { f64::INFINITY },
-            recompute_advantages: true,
-            reset_optimizer_each_epoch: true,
-            norm_adv: false,
-            reward_variant: RewardVariant::Original,
-            failure_penalty: 0.0,
-            ..Self::paper(env)
+            preset: "paper".into(),
+            episode_mode: EpisodeMode::TerminateOnHit,
+            reward_variant: RewardVariant::Paper,
+            observe_previous_command: false,
+            rule5: Rule5Choice::Hinf,
+            steps_per_env: if blimp { 86_400 } else { 50_000 },
+            advantage: Advantage::Gae,
+            target_kl: if blimp { 0.03 } else { f64::INFINITY },
+            kl_factor: 1.0,
+            ..Self::original(env)
+        }
+    }
+
+    /// What learns best here: the authors' code with the departures that
+    /// measured better (docs/training.md, "The default preset").
+    pub fn default_preset(env: EnvKind) -> Self {
+        Self {
+            preset: "default".into(),
+            value_norm: ValueNorm::Popart,
+            advantage: Advantage::Gae,
+            value_target: ValueTarget::LambdaReturn,
+            ..Self::original(env)
         }
     }
 }
@@ -269,6 +402,17 @@ fn legacy_values() -> toml::Table {
     t.insert("critic_head_gain".into(), toml::Value::Float(0.6));
     t.insert("reward_scale".into(), toml::Value::Float(1.0));
     t.insert("value_norm".into(), toml::Value::String("off".into()));
+    for (k, v) in [
+        ("advantage", "gae"),
+        ("value_target", "lambda_return"),
+        ("kl_rule", "stop_epoch"),
+        ("adv_norm_scope", "minibatch"),
+        ("rule5", "hinf"),
+    ] {
+        t.insert(k.into(), toml::Value::String(v.into()));
+    }
+    t.insert("tracking_on_observation".into(), toml::Value::Boolean(false));
+    t.insert("observe_previous_command".into(), toml::Value::Boolean(false));
     t
 }
 
@@ -284,10 +428,11 @@ impl PpoConfig {
             }
         }
         let base = match table.get("preset") {
-            None => Self::paper(env),
-            Some(toml::Value::String(s)) if s == "paper" => Self::paper(env),
-            Some(toml::Value::String(s)) if s == "original" => Self::original(env),
-            Some(v) => return Err(err(format!("preset = {v}: expected \"paper\" or \"original\""))),
+            None => Self::default_preset(env),
+            Some(toml::Value::String(s)) => Self::preset(s, env).ok_or_else(|| {
+                err(format!("preset = \"{s}\": expected one of {}", Self::PRESETS.join(", ")))
+            })?,
+            Some(v) => return Err(err(format!("preset = {v}: expected a string, one of {}", Self::PRESETS.join(", ")))),
         };
         let mut merged = toml::Table::try_from(&base).map_err(|e| err(e.to_string()))?;
         for (k, v) in table {
@@ -299,12 +444,33 @@ impl PpoConfig {
     }
 
     pub fn load(env: EnvKind, path: &Path) -> Result<Self, PpoError> {
+        Self::load_with_preset(env, path, None)
+    }
+
+    /// [`PpoConfig::load`] over `preset` (`--preset`) when the file names
+    /// none; a file naming another preset is an error.
+    pub fn load_with_preset(env: EnvKind, path: &Path, preset: Option<&str>) -> Result<Self, PpoError> {
+        let name = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|source| PpoError::Io {
             what: "reading config",
-            path: path.display().to_string(),
+            path: name.clone(),
             source,
         })?;
-        Self::from_toml_str(env, &text, &path.display().to_string())
+        let Some(preset) = preset else { return Self::from_toml_str(env, &text, &name) };
+        let mut table: toml::Table =
+            text.parse().map_err(|e: toml::de::Error| PpoError::Config { path: name.clone(), message: e.to_string() })?;
+        match table.get("preset") {
+            Some(toml::Value::String(p)) if p != preset => {
+                return Err(PpoError::Config {
+                    path: name,
+                    message: format!("preset = \"{p}\" in the file, --preset {preset} on the command line"),
+                })
+            }
+            _ => {
+                table.insert("preset".into(), toml::Value::String(preset.into()));
+            }
+        }
+        Self::from_toml_str(env, &toml::to_string(&table).unwrap_or_default(), &name)
     }
 
     pub fn to_toml(&self) -> String {
@@ -324,7 +490,9 @@ impl PpoConfig {
         pos(self.lr_final, "lr_final")?;
         pos(self.clip_coef, "clip_coef")?;
         pos(self.max_grad_norm, "max_grad_norm")?;
-        pos(self.envelope_m, "envelope_m")?;
+        if !(self.envelope_m > 0.0) {
+            return Err(format!("envelope_m must be positive (inf: none), got {}", self.envelope_m));
+        }
         pos(self.reward_scale, "reward_scale")?;
         if !(self.value_norm_rate > 0.0 && self.value_norm_rate <= 1.0) {
             return Err(format!("value_norm_rate = {}: expected a value in (0, 1]", self.value_norm_rate));

@@ -2,29 +2,33 @@
 //! the vectorised runner with the policy evaluated batched over the
 //! environments, GAE, and the clipped update.
 //!
-//! What follows the original code (robot-perception-group/
-//! robust_deep_residual_blimp, `my_ppo.py`, `model.py`) and why:
+//! As the original code (robot-perception-group/robust_deep_residual_blimp,
+//! `my_ppo.py`, `buffer.py`, `model.py`; review-ppo.md section 1.4):
 //! - LSTM with sequence length 1: each step's (h, c) is stored and fed back
 //!   in the update, so a minibatch is a set of independent single steps.
 //! - 20 update passes per epoch over the whole buffer in minibatches (not 20
 //!   gradient steps): per pass the critic runs over every minibatch, then the
-//!   actor does; a minibatch whose approximate KL exceeds 1.5 x target stops
-//!   the actor's updates for the rest of the epoch.
+//!   actor does.
 //! - The two networks share nothing, so with `update_threads = 2` (the
 //!   default) the actor's pass k runs on a second thread beside the
 //!   critic's pass k + 1: the same operations on the same inputs, so the
 //!   same numbers as one thread (tested), in 0.7 of the wall time.
 //! - Learning rates decay geometrically per epoch from their initial values
-//!   to `lr_final` at the last epoch.
-//! - Separate Adam optimisers for actor and critic. The original rebuilt them
-//!   every epoch (state reset); `reset_optimizer_each_epoch` does that.
+//!   to `lr_final` at the last epoch; separate Adam optimisers for actor and
+//!   critic.
 //!
-//! What differs (each a named option): the original recomputed advantages
-//! with the new critic after every pass (`recompute_advantages`, off: it
-//! costs a full critic forward per pass), reset the LSTM state of every
-//! environment whenever one finished (we reset per environment), treated the
-//! time limit as terminal (we bootstrap the truncated final observation),
-//! and did not normalise advantages (`norm_adv`).
+//! The original's choices where others exist are named options, each
+//! preset setting them ([`super::config`]): the advantage (the lambda-return
+//! without a baseline, or GAE) and its normalisation (over the buffer, or
+//! per minibatch), the critic's target (the reward-to-go, or the
+//! lambda-return) and its scaling (`value_norm`), the KL rule (skip the
+//! minibatch, or stop the actor for the epoch), Adam rebuilt every epoch or
+//! kept. The original computed its advantages once per epoch: its per-pass
+//! recomputation was a no-op (review-ppo.md 1.4); `recompute_advantages`
+//! does what it meant. Not reproduced: the original reset the LSTM state of
+//! every environment whenever one finished and chained its environments
+//! through one LSTM sequence (we keep a state per environment), and treated
+//! the time limit as terminal (we bootstrap the truncated final observation).
 //!
 //! Epoch boundaries: every epoch starts all environments from a reset (seed
 //! derived from the run seed and the epoch) and ends with a value-bootstrapped
@@ -58,7 +62,10 @@ use tch::{Kind, Tensor};
 // The machinery beside the algorithm, re-exported so `rl::ppo::...` paths keep working.
 pub use super::buffer::{PolicyStep, Recurrent};
 pub use super::checkpoint::{read_checkpoint, write_atomically, CheckpointMeta, CHECKPOINT_FORMAT};
-pub use super::config::{EpisodeMode, PpoConfig, PpoError, RolloutForward, ValueNorm};
+pub use super::config::{
+    AdvNormScope, Advantage, EpisodeMode, KlRule, PpoConfig, PpoError, RolloutForward, Rule5Choice, ValueNorm,
+    ValueTarget,
+};
 pub use super::metrics::EpochMetrics;
 // Torch-free types that acting and the sweep configs share with training.
 pub use crate::env::blimp_task::TrainingConditions;
@@ -257,24 +264,39 @@ impl Ppo {
         Ok((buf, tally, sim_s))
     }
 
-    /// GAE per environment over the step-major buffer.
+    /// The actor's advantages and the critic's targets over the
+    /// step-major buffer, per environment, with the state values `values`:
+    /// GAE or the lambda-return (normalised over the buffer when
+    /// `adv_norm_scope = "buffer"`), the lambda-return or the reward-to-go.
     fn advantages(cfg: &PpoConfig, buf: &Buffer, values: &[f64], n: usize) -> (Vec<f64>, Vec<f64>) {
         let t_len = buf.rewards.len() / n;
         let mut adv = vec![0.0; buf.rewards.len()];
-        let mut ret = vec![0.0; buf.rewards.len()];
+        let mut targets = vec![0.0; buf.rewards.len()];
         for e in 0..n {
             let idx: Vec<usize> = (0..t_len).map(|t| t * n + e).collect();
             let r: Vec<f64> = idx.iter().map(|&i| buf.rewards[i] * cfg.reward_scale).collect();
             let v: Vec<f64> = idx.iter().map(|&i| values[i]).collect();
             let end: Vec<bool> = idx.iter().map(|&i| buf.episode_end[i]).collect();
             let nv: Vec<f64> = (0..t_len).map(|t| if end[t] { buf.next_values[idx[t]] } else { v[t + 1] }).collect();
-            let (a, rt) = gae(&r, &v, &nv, &end, cfg.gamma, cfg.gae_lambda);
+            let (gae_adv, lambda_return) = gae(&r, &v, &nv, &end, cfg.gamma, cfg.gae_lambda);
+            let a = match cfg.advantage {
+                Advantage::Gae => gae_adv,
+                Advantage::LambdaReturn => lambda_return.clone(),
+            };
+            let target = match cfg.value_target {
+                ValueTarget::LambdaReturn => lambda_return,
+                ValueTarget::RewardToGo => reward_to_go(&r, &nv, &end, cfg.gamma),
+            };
             for (k, &i) in idx.iter().enumerate() {
                 adv[i] = a[k];
-                ret[i] = rt[k];
+                targets[i] = target[k];
             }
         }
-        (adv, ret)
+        if cfg.norm_adv && cfg.adv_norm_scope == AdvNormScope::Buffer {
+            let (m, sd) = moments(&adv);
+            adv.iter_mut().for_each(|a| *a = (*a - m) / (sd + 1e-8));
+        }
+        (adv, targets)
     }
 
     /// What tells a dead or dying learner, measured on the rollout before
@@ -407,6 +429,20 @@ pub fn gae(
     (adv, ret)
 }
 
+/// The discounted reward-to-go over one environment's trajectory:
+/// R_t = r_t + gamma R_{t+1}, and r_t + gamma next_values[t] where
+/// `episode_end[t]` cuts it (0 after a termination, V after a truncation).
+pub fn reward_to_go(rewards: &[f64], next_values: &[f64], episode_end: &[bool], gamma: f64) -> Vec<f64> {
+    let mut out = vec![0.0; rewards.len()];
+    let mut carry = 0.0;
+    for t in (0..rewards.len()).rev() {
+        let next = if episode_end[t] { next_values[t] } else { carry };
+        carry = rewards[t] + gamma * next;
+        out[t] = carry;
+    }
+    out
+}
+
 /// The critic's share of an update: its network, optimiser, inputs and
 /// (loss sum, steps).
 struct CriticSide<'a> {
@@ -483,16 +519,24 @@ fn actor_pass(
         let logratio = logp - data.logp_old.index_select(0, &idx);
         let ratio = logratio.exp();
         let mut a_b = data.adv.index_select(0, &idx);
-        if cfg.norm_adv && a_b.size()[0] > 1 {
+        if cfg.norm_adv && cfg.adv_norm_scope == AdvNormScope::Minibatch && a_b.size()[0] > 1 {
             a_b = (&a_b - a_b.mean(Kind::Float)) / (a_b.std(true) + 1e-8);
         }
         let (pg, clip_frac) = clipped_surrogate(&ratio, &a_b, cfg.clip_coef);
         let entropy = (ls + HALF_LN_2PI_E).sum(Kind::Float);
-        let kl = tch::no_grad(|| ((ratio.shallow_clone() - 1.0) - &logratio).mean(Kind::Float).double_value(&[]));
+        let kl = tch::no_grad(|| match cfg.kl_rule {
+            KlRule::StopEpoch => ((ratio.shallow_clone() - 1.0) - &logratio).mean(Kind::Float).double_value(&[]),
+            KlRule::SkipMinibatch => (-&logratio).mean(Kind::Float).double_value(&[]),
+        });
         if cfg.target_kl.is_finite() && kl > cfg.kl_factor * cfg.target_kl {
-            s.stopped = true;
             s.approx_kl_last = kl;
-            return;
+            match cfg.kl_rule {
+                KlRule::StopEpoch => {
+                    s.stopped = true;
+                    return;
+                }
+                KlRule::SkipMinibatch => continue,
+            }
         }
         let loss = &pg - &entropy * cfg.ent_coef;
         actor.zero_grad();

@@ -189,6 +189,7 @@ fn strict_stops_a_run_with_a_constant_critic_and_keeps_its_outputs() {
         out: out.clone(),
         resume: false,
         model: blimpsim::physics::default_model_path(),
+        preset: None,
         strict: true,
     };
     let e = train(&opts, |_, _, _| {}).unwrap_err();

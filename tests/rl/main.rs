@@ -10,5 +10,6 @@ mod env;
 mod health;
 mod policy;
 mod ppo;
+mod presets;
 mod torch;
 mod value_norm;

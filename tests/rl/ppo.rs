@@ -88,6 +88,7 @@ fn opts(out: &Path, config: Option<PathBuf>, steps: u64) -> TrainOptions {
         out: out.to_path_buf(),
         resume: false,
         model: blimpsim::physics::default_model_path(),
+        preset: None,
         strict: false,
     }
 }
@@ -144,12 +145,16 @@ fn resume_continues_exactly_and_same_seed_repeats() {
 }
 
 /// The actor's update beside the critic's (`update_threads = 2`) gives the
-/// one-thread run's numbers bit for bit: with the KL stop firing (paper
-/// preset) and with advantages recomputed between passes (original preset).
+/// one-thread run's numbers bit for bit: with the KL stop firing, with the
+/// KL skip firing, and with advantages recomputed between passes.
 #[test]
 fn two_update_threads_train_exactly_as_one() {
     let root = tmp("update-threads");
-    for (name, extra) in [("paper", "target_kl = 0.0005\npi_lr = 0.003\n"), ("original", "preset = \"original\"\n")] {
+    let mut actor_steps = Vec::new();
+    let stop = "kl_rule = \"stop_epoch\"\ntarget_kl = 0.0005\npi_lr = 0.003\n";
+    let skip = "kl_rule = \"skip_minibatch\"\ntarget_kl = 0.0005\npi_lr = 0.003\n";
+    let recompute = "preset = \"original\"\nrecompute_advantages = true\nadvantage = \"gae\"\n";
+    for (name, extra) in [("stop", stop), ("skip", skip), ("recompute", recompute)] {
         let mut runs = Vec::new();
         for threads in [1, 2] {
             let text = format!(
@@ -174,13 +179,17 @@ fn two_update_threads_train_exactly_as_one() {
             let obs: Vec<f64> = (0..8).map(|i| ((i * 7 + k * 3) as f64 * 0.37).sin()).collect();
             assert_eq!(a.act(&obs), b.act(&obs), "{name}: the trained actors differ");
         }
-        if name == "paper" {
-            // 4 passes x 4 minibatches = 16 actor steps unless the KL stop fired.
-            let col = one[0].split(',').position(|c| c == "actor_steps").unwrap();
-            let steps: Vec<u64> = one[1..].iter().map(|l| l.split(',').nth(col).unwrap().parse().unwrap()).collect();
-            assert!(steps.iter().any(|&s| s < 16), "the KL stop must fire: actor steps {steps:?}");
+        // 4 passes x 4 minibatches = 16 actor steps unless the KL rule fired.
+        let col = one[0].split(',').position(|c| c == "actor_steps").unwrap();
+        let steps: Vec<u64> = one[1..].iter().map(|l| l.split(',').nth(col).unwrap().parse().unwrap()).collect();
+        actor_steps.push(steps.clone());
+        if name != "recompute" {
+            assert!(steps.iter().any(|&s| s < 16), "{name}: the KL rule must fire: actor steps {steps:?}");
         }
     }
+    // The skip goes on past a minibatch over the threshold; the stop does not.
+    let (stop, skip) = (actor_steps[0].iter().sum::<u64>(), actor_steps[1].iter().sum::<u64>());
+    assert!(skip > stop, "skip {skip} steps, stop {stop}");
     let _ = std::fs::remove_dir_all(&root);
 }
 
@@ -249,7 +258,7 @@ fn bad_configs_give_clear_errors() {
     let e = err("gamma = \"high\"\n");
     assert!(e.contains("gamma") || e.contains("invalid type"), "{e}");
     let e = err("preset = \"fancy\"\n");
-    assert!(e.contains("preset"), "{e}");
+    assert!(e.contains("preset = \"fancy\"") && e.contains("original, paper, default"), "{e}");
     let e = err("minibatch_size = 0\n");
     assert!(e.contains("minibatch_size"), "{e}");
     let e = err("gamma = [1\n");
@@ -272,7 +281,7 @@ fn bad_configs_give_clear_errors() {
     let o = PpoConfig::from_toml_str(EnvKind::Blimp, "preset = \"original\"\n", "o.toml").unwrap();
     assert_eq!((o.clip_coef, o.target_kl), (0.5, 0.02));
     let p = PpoConfig::from_toml_str(EnvKind::Blimp, "", "p.toml").unwrap();
-    assert_eq!(p, PpoConfig::paper(EnvKind::Blimp));
+    assert_eq!(p, PpoConfig::default_preset(EnvKind::Blimp), "no preset key: the default");
     // Through `train`: the error names the file.
     let cfg = write_config(&root, "learning_rate = 1\n");
     let e = train(&opts(&root.join("run"), Some(cfg), 64), |_, _, _| {}).unwrap_err();
@@ -315,13 +324,20 @@ fn bad_checkpoints_give_clear_errors() {
 
 /// Five epochs of the paper's turtle setup (8 x 1000 steps per epoch, pure
 /// agent) with the learning rates of the first epochs of a 50-epoch run
-/// (`lr_final = 5e-5`: a 5-epoch run would otherwise decay them 10x faster).
-/// Measured at paper scale (seed 0, one libtorch thread) the mean return went
-/// from about -640 (epochs 0-1) to about -430 (epochs 3-4).
+/// (`lr_final = 5e-5`: a 5-epoch run would otherwise decay them 10x faster),
+/// the PPO of CleanRL (clip 0.2, Adam kept, GAE normalised per minibatch,
+/// lambda-return targets): the mean return goes from about -640 (epochs
+/// 0-1) to about -430 (epochs 3-4). (Five epochs are too few to rank the
+/// presets on the turtle: their returns move by +-200 from epoch to epoch.)
 #[test]
 fn a_short_turtle_run_improves_its_return() {
     let root = tmp("learn");
-    let cfg = write_config(&root, "lr_final = 5e-5\n");
+    let cfg = write_config(
+        &root,
+        "lr_final = 5e-5\nclip_coef = 0.2\nreset_optimizer_each_epoch = false\nadv_norm_scope = \"minibatch\"\n\
+         value_norm = \"off\"\nadvantage = \"gae\"\nvalue_target = \"lambda_return\"\ncritic_head_gain = 0.6\n\
+         actor_hidden = [24, 24]\n",
+    );
     let mut o = opts(&root.join("run"), Some(cfg), 5000);
     o.seed = 0;
     let s = train(&o, |_, _, _| {}).unwrap();

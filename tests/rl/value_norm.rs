@@ -80,6 +80,7 @@ fn turtle_opts(out: &Path, config: &Path, steps: u64) -> TrainOptions {
         out: out.to_path_buf(),
         resume: false,
         model: blimpsim::physics::default_model_path(),
+        preset: None,
         strict: false,
     }
 }

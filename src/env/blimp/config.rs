@@ -95,6 +95,12 @@ pub struct BlimpNavConfig {
     /// The episode fails farther than this from the active waypoint, m.
     #[serde(default)]
     pub max_waypoint_distance_m: Option<f64>,
+    /// The tracking reward from the noisy observation the agent sees next
+    /// (the authors' code, PNE:893-897), not the noise-free state: the
+    /// observation noise is drawn with the step and that observation keeps
+    /// it. Not written when false.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub tracking_on_observation: bool,
 }
 
 impl BlimpNavConfig {
@@ -122,6 +128,7 @@ impl BlimpNavConfig {
             reward_variant: RewardVariant::Paper,
             failure_penalty: 0.0,
             max_waypoint_distance_m: None,
+            tracking_on_observation: false,
         }
     }
 

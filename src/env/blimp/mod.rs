@@ -45,8 +45,8 @@
 
 use super::api::{BoxSpace, Conditions, EnvError, Event, FailureReason, Pose, RewardTerm, StepInfo};
 use super::blimp_task::{
-    add_observation_noise, blimp_reward_terms, delta_penalty_with, relative, scaled_task_state, to4,
-    tracking_reward_of, Relative, RewardVariant,
+    add_observation_noise, blimp_reward_terms, delta_penalty_of, relative, scaled_task_state, to4,
+    tracking_reward_from_scaled, tracking_reward_of, Relative, RewardVariant,
 };
 use super::mixer::{QDistribution, QMode};
 use super::residual::{MixedEnv, MixedStep, ResidualTask, TaskOutcome};
@@ -80,6 +80,9 @@ pub struct BlimpNav<D: BlimpDynamics> {
     /// The base controller's own noisy scaled observation, drawn after
     /// every reset and step.
     controller_obs: [f64; 3],
+    /// With `tracking_on_observation`: the observation noise drawn with the
+    /// step for its reward, which the next observation then carries.
+    pending_obs_noise: Option<[f64; 3]>,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -126,6 +129,7 @@ impl<D: BlimpDynamics> BlimpNav<D> {
             state,
             last: LastStep::default(),
             controller_obs: [0.0; 3],
+            pending_obs_noise: None,
         })
     }
 
@@ -218,7 +222,7 @@ impl<D: BlimpDynamics> BlimpNav<D> {
                 RewardTerm::new(
                     "penalty",
                     w.penalty,
-                    delta_penalty_with(&to4(s.action), &to4(s.base_command), w.agreement_bonus).total,
+                    delta_penalty_of(&to4(s.action), &to4(s.base_command), w.agreement_bonus, w.rule5).total,
                 ),
             ];
             if self.cfg.failure_penalty != 0.0 {
@@ -230,7 +234,15 @@ impl<D: BlimpDynamics> BlimpNav<D> {
         let hit = self.tracker.update(self.state.position_m);
         out.reward_terms =
             blimp_reward_terms(&rel, hit.is_some(), &to4(s.action), &to4(s.base_command), &self.cfg.reward);
-        if self.cfg.reward_variant != RewardVariant::Paper {
+        if self.cfg.tracking_on_observation {
+            // The observation after this step, relative to the waypoint of
+            // the step; the next observation keeps this noise.
+            let noise = self.draw_obs_noise();
+            let seen = with_noise(scaled_task_state(&rel), noise);
+            self.pending_obs_noise = Some(noise);
+            out.reward_terms[1].raw = tracking_reward_from_scaled(self.cfg.reward_variant, seen, &self.cfg.reward);
+            out.reward_terms[1].value = out.reward_terms[1].weight * out.reward_terms[1].raw;
+        } else if self.cfg.reward_variant != RewardVariant::Paper {
             out.reward_terms[1].raw = tracking_reward_of(self.cfg.reward_variant, &rel, &self.cfg.reward);
             out.reward_terms[1].value = out.reward_terms[1].weight * out.reward_terms[1].raw;
         }
@@ -282,10 +294,25 @@ impl<D: BlimpDynamics> BlimpNav<D> {
         Ok(out)
     }
 
+    /// N(0, obs_noise_std) for each scaled task state (none at std 0).
+    fn draw_obs_noise(&mut self) -> [f64; 3] {
+        if self.cfg.obs_noise_std <= 0.0 {
+            return [0.0; 3];
+        }
+        let n = Normal::new(0.0, self.cfg.obs_noise_std).expect("validated std");
+        [n.sample(&mut self.noise_rng), n.sample(&mut self.noise_rng), n.sample(&mut self.noise_rng)]
+    }
+
     fn draw_controller_observation(&mut self) {
         let s = scaled_task_state(&self.relative());
         self.controller_obs = add_observation_noise(s, self.cfg.obs_noise_std, &mut self.noise_rng);
     }
+}
+
+/// Scaled task states plus noise, clipped to [-1, 1] (as
+/// [`add_observation_noise`] adds its draws).
+fn with_noise(s: [f64; 3], noise: [f64; 3]) -> [f64; 3] {
+    [(s[0] + noise[0]).clamp(-1.0, 1.0), (s[1] + noise[1]).clamp(-1.0, 1.0), (s[2] + noise[2]).clamp(-1.0, 1.0)]
 }
 
 impl<D: BlimpDynamics> ResidualTask for BlimpNav<D> {
@@ -341,6 +368,7 @@ impl<D: BlimpDynamics> ResidualTask for BlimpNav<D> {
             distance_m: rel.distance_m,
             ..LastStep::default()
         };
+        self.pending_obs_noise = None;
         self.draw_controller_observation();
         Ok(())
     }
@@ -360,7 +388,10 @@ impl<D: BlimpDynamics> ResidualTask for BlimpNav<D> {
 
     fn observe(&mut self) -> Vec<f64> {
         let s = scaled_task_state(&self.relative());
-        add_observation_noise(s, self.cfg.obs_noise_std, &mut self.noise_rng).to_vec()
+        match self.pending_obs_noise.take() {
+            Some(noise) => with_noise(s, noise).to_vec(),
+            None => add_observation_noise(s, self.cfg.obs_noise_std, &mut self.noise_rng).to_vec(),
+        }
     }
 
     fn advance(&mut self, s: &MixedStep<'_>) -> Result<TaskOutcome, EnvError> {

@@ -123,9 +123,18 @@ pub fn ppo_figures(report: &mut BenchReport, model: &Arc<Model>, options: BenchO
     let ppo = crate::rl::bench::figures(&mut seven, options.rounds.min(3))?;
     let rate = |key: &str| ppo.iter().find(|f| f.0 == key).map_or(f64::NAN, |f| f.1);
     let update_ratio = rate("ppo_update_2threads_samples_per_s") / rate("ppo_update_samples_per_s");
-    for (name, value, unit) in ppo {
+    for &(name, value, unit) in &ppo {
         report.add(name, value, unit);
     }
     report.add_ratio("ppo_update_2_threads_over_1", update_ratio);
+    // The distance to the machine's limit: the update against one large
+    // sgemm through the same BLAS (one thread, two threads at once), and
+    // the critic's own gate product against it.
+    report.add_ratio("ppo_update_over_sgemm_peak", rate("ppo_update_gflops") / rate("sgemm_peak_gflops"));
+    report.add_ratio(
+        "ppo_update_2threads_over_sgemm_peak_2threads",
+        rate("ppo_update_2threads_gflops") / rate("sgemm_peak_2threads_gflops"),
+    );
+    report.add_ratio("sgemm_critic_gates_over_peak", rate("sgemm_critic_gates_gflops") / rate("sgemm_peak_gflops"));
     Ok(())
 }

@@ -234,6 +234,9 @@ fn fly_blimp(opts: &FlyOptions, on_step: &mut dyn FnMut(&FlyStep<'_>)) -> Result
     let net_vertical_force_n = blimp.lift_n() - blimp.weight_n();
     let base = base_controller(opts.env, opts.controller)?;
     let mut env = blimp_nav_env(cfg, blimp, base, QDistribution::Const(opts.q()), QMode::PerEpisode)?;
+    let agent = policy_agent(opts)?;
+    // An agent trained on one-step-old u and q sees them so here too.
+    env.set_observe_previous_command(agent.as_ref().is_some_and(|a| a.policy().observes_previous_command()));
     // Random waypoints: the same window as the coil (env::metrics).
     let window = MeasuredWindow::for_env(crate::env::EnvKind::Blimp);
     let mut metrics = WindowedMetrics::new(crate::env::EnvKind::Blimp, window);
@@ -241,7 +244,6 @@ fn fly_blimp(opts: &FlyOptions, on_step: &mut dyn FnMut(&FlyStep<'_>)) -> Result
     let mut end = RunEnd::StepLimit;
     let mut sim_time_s = 0.0;
     let mut path = PathFigures::default();
-    let agent = policy_agent(opts)?;
     drive(&mut env, opts.seed, agent, |e| Some(e.task().waypoints().to_vec()), &mut |step| {
         let r = step.result;
         let hit = r.info.events.iter().any(|e| matches!(e, Event::WaypointHit { .. }));
@@ -291,10 +293,11 @@ fn fly_turtle(opts: &FlyOptions, on_step: &mut dyn FnMut(&FlyStep<'_>)) -> Resul
     let cfg = TurtleConfig::testing();
     let goals_of = cfg.goals_per_episode.unwrap_or(0);
     let mut env = turtle_env(cfg, base, QDistribution::Const(opts.q()), QMode::PerEpisode)?;
+    let agent = policy_agent(opts)?;
+    env.set_observe_previous_command(agent.as_ref().is_some_and(|a| a.policy().observes_previous_command()));
     let mut acc = TurtleTestAccumulator::default();
     let mut end = RunEnd::StepLimit;
     let mut sim_time_s = 0.0;
-    let agent = policy_agent(opts)?;
     drive(&mut env, opts.seed, agent, |_| None, &mut |step| {
         let r = step.result;
         acc.record(&r.info);

@@ -210,6 +210,7 @@ pub fn train_policy(spec: &TrainingSpec, out_dir: &Path) -> Result<(), String> {
         out: r.out,
         resume: false,
         model: spec.plant.clone().unwrap_or_default().model_path(),
+        preset: None,
         strict: false,
     };
     crate::eval::train::train(&opts, |_, _, _| {}).map(|_| ()).map_err(|e| format!("{e:#}"))
