@@ -6,13 +6,13 @@
 use super::controllers::{base_controller, ControllerKind, EnvKind};
 use crate::env::api::Env;
 use crate::env::blimp::{blimp_nav_env, BlimpNavConfig, BuoyancySetting, WindSetting};
+use crate::env::blimp_task::Rule5Form;
 use crate::env::mixer::{QDistribution, QMode};
 use crate::env::turtle::{turtle_env, TurtleConfig};
 use crate::env::vector::VecEnv;
 use crate::mujoco::Model;
 use crate::physics::{Blimp, BlimpConfig};
 use crate::rl::health::{assess, HealthIssue, HealthReport};
-use crate::env::blimp_task::Rule5Form;
 use crate::rl::ppo::{EpisodeMode, EpochMetrics, Ppo, PpoConfig, PpoError, Rule5Choice, RunInfo};
 use serde::Serialize;
 use std::path::{Path, PathBuf};

@@ -259,7 +259,8 @@ impl PpoConfig {
     /// target, Adam rebuilt every epoch, a minibatch above 1.5 x 0.02 of k1
     /// KL skipped, the +14-offset tracking reward with 10 d / 173.2 on the
     /// noisy observation, u and q one step old, H-infinity agents
-    /// terminate-on-hit and PID agents cyclic, the PID form of rule 5 under
+    /// terminate-on-hit and PID agents cyclic (the turtle: every episode
+    /// ends at its goal), the PID form of rule 5 under
     /// PID, no failure penalty and no envelope, the critic's head
     /// N(0, 1/196). What it cannot be: their environments ran on across
     /// epochs and here each epoch starts from a reset (for an exact
@@ -270,10 +271,14 @@ impl PpoConfig {
         let blimp = env == EnvKind::Blimp;
         Self {
             preset: "original".into(),
-            episode_mode: EpisodeMode::ByBase,
+            // The turtle's env ended every episode at the goal, whatever the
+            // base (TurtleEnv.py `done = range_criterion`).
+            episode_mode: if blimp { EpisodeMode::ByBase } else { EpisodeMode::TerminateOnHit },
             reward_variant: RewardVariant::Original,
             tracking_on_observation: true,
-            observe_previous_command: true,
+            // The turtle's agent saw the u it was mixed with (only its q was
+            // one step old, which is not reproduced).
+            observe_previous_command: blimp,
             rule5: Rule5Choice::ByBase,
             failure_penalty: 0.0,
             envelope_m: f64::INFINITY,
@@ -323,14 +328,17 @@ impl PpoConfig {
 
     /// The paper's text where it differs from the authors' code, the code
     /// where the text is silent: 86 400 steps per blimp environment (its
-    /// "N_step"), GAE (its "GAE smoothing"), a KL threshold of 0.03 (the
-    /// code's 1.5 x 0.02), the tracking reward -(2|z| + 5 l + 2|theta|)
-    /// with l in [0, 1], the current u and q in the observation (its s_t),
-    /// every agent terminate-on-hit ("the environment resets when the
-    /// waypoint is triggered"), rule 5 in its one (H-infinity) form. Calm
-    /// air and nominal buoyancy: the text says both are randomised every
-    /// episode (tex:598) and then recommends training without disturbance
-    /// (tex:804), which its Table II agents did.
+    /// "N_step" of tex:608, which is the seconds in the authors' one day of
+    /// training, 45 epochs), GAE (its "GAE smoothing", tex:630), a
+    /// minibatch skipped above a KL of 0.03 (tex:626, the code's
+    /// 1.5 x 0.02), the tracking reward -(2|z| + 5 l + 2|theta|) on the
+    /// scaled states (tex:269-272; on the observation, as the code, for the
+    /// text does not say), the current u and q in the observation (its
+    /// s_t), every blimp agent terminate-on-hit ("the environment resets
+    /// when the waypoint is triggered"), rule 5 in its one (H-infinity) form
+    /// (tex:277). Calm air and nominal buoyancy: the text randomises both
+    /// every episode (tex:598) and then recommends training without
+    /// disturbance (tex:804), which its Table II agents did.
     pub fn paper(env: EnvKind) -> Self {
         let blimp = env == EnvKind::Blimp;
         Self {
@@ -347,14 +355,31 @@ impl PpoConfig {
         }
     }
 
-    /// What learns best here: the authors' code with the departures that
-    /// measured better (docs/training.md, "The default preset").
+    /// What learns best here: the authors' code as it ran with three
+    /// departures, each measured on 15-epoch H-infinity-PPO trainings
+    /// (7 x 28 800 steps, q ~ U(0, 1), seed 0; docs/training.md, "The
+    /// default preset", has the runs):
+    /// - `value_norm = "popart"`: the original's critic dies in its first
+    ///   epoch (explained variance 0.000 in every epoch, 99.4-99.8 % of its
+    ///   tanh units saturated from epoch 1), with PopArt alone too;
+    /// - `value_target = "lambda_return"`: with it and PopArt the critic
+    ///   lives (explained variance 0.78 mean against 0.000 with the
+    ///   reward-to-go);
+    /// - `advantage = "gae"`: with the critic alive, GAE raised the return
+    ///   faster than the original's baseline-free lambda-return (21.5
+    ///   against 19.8 a step over epochs 10-14; hits 504 against 467).
+    ///
+    /// Everything else is `original`'s: cyclic episodes measured worse
+    /// (104 hits in 10 epochs against 136), and the project's older
+    /// choices (3 tanh layers, clip 0.2, Adam kept, the paper's reward)
+    /// were not measured one by one, so no measurement justifies them. The
+    /// turtle takes the same three departures, unmeasured there.
     pub fn default_preset(env: EnvKind) -> Self {
         Self {
             preset: "default".into(),
             value_norm: ValueNorm::Popart,
-            advantage: Advantage::Gae,
             value_target: ValueTarget::LambdaReturn,
+            advantage: Advantage::Gae,
             ..Self::original(env)
         }
     }
@@ -429,10 +454,11 @@ impl PpoConfig {
         }
         let base = match table.get("preset") {
             None => Self::default_preset(env),
-            Some(toml::Value::String(s)) => Self::preset(s, env).ok_or_else(|| {
-                err(format!("preset = \"{s}\": expected one of {}", Self::PRESETS.join(", ")))
-            })?,
-            Some(v) => return Err(err(format!("preset = {v}: expected a string, one of {}", Self::PRESETS.join(", ")))),
+            Some(toml::Value::String(s)) => Self::preset(s, env)
+                .ok_or_else(|| err(format!("preset = \"{s}\": expected one of {}", Self::PRESETS.join(", "))))?,
+            Some(v) => {
+                return Err(err(format!("preset = {v}: expected a string, one of {}", Self::PRESETS.join(", "))))
+            }
         };
         let mut merged = toml::Table::try_from(&base).map_err(|e| err(e.to_string()))?;
         for (k, v) in table {
@@ -457,8 +483,9 @@ impl PpoConfig {
             source,
         })?;
         let Some(preset) = preset else { return Self::from_toml_str(env, &text, &name) };
-        let mut table: toml::Table =
-            text.parse().map_err(|e: toml::de::Error| PpoError::Config { path: name.clone(), message: e.to_string() })?;
+        let mut table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| PpoError::Config { path: name.clone(), message: e.to_string() })?;
         match table.get("preset") {
             Some(toml::Value::String(p)) if p != preset => {
                 return Err(PpoError::Config {

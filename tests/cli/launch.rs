@@ -62,10 +62,15 @@ fn train_runs_the_training_binary() {
     let stderr = String::from_utf8_lossy(&bad.stderr);
     assert_eq!(bad.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("--q-dist") && !stderr.contains("panicked"), "{stderr}");
-    let ok = crate::common::blimpsim().args(args("const:0")).output().unwrap();
+    // An unknown preset is clap's usage error, naming the three.
+    let odd = crate::common::blimpsim().args(args("const:0")).args(["--preset", "fancy"]).output().unwrap();
+    let stderr = String::from_utf8_lossy(&odd.stderr);
+    assert_eq!(odd.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("original") && stderr.contains("paper") && stderr.contains("default"), "{stderr}");
+    let ok = crate::common::blimpsim().args(args("const:0")).args(["--preset", "paper"]).output().unwrap();
     assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
     let summary: serde_json::Value = serde_json::from_slice(&ok.stdout).unwrap();
-    assert_eq!(summary["steps_total"], 128);
+    assert_eq!((summary["steps_total"].as_u64(), summary["preset"].as_str()), (Some(128), Some("paper")));
     let fly = crate::common::blimpsim()
         .args(["fly", "--env", "turtle", "--controller", "none", "--json", "--policy"])
         .arg(&out)

@@ -6,7 +6,7 @@
 //! rule 5, episodes by base controller) reaching the training environments.
 
 use blimpsim::env::blimp_task::{
-    delta_penalty_of, tracking_reward_from_scaled, tracking_reward_of, relative, BlimpRewardWeights, RewardVariant,
+    delta_penalty_of, relative, tracking_reward_from_scaled, tracking_reward_of, BlimpRewardWeights, RewardVariant,
     Rule5Form,
 };
 use blimpsim::env::{EnvKind, QDistribution};
@@ -37,11 +37,38 @@ fn the_original_preset_is_the_authors_code_as_it_ran() {
     let p = PpoConfig::paper(EnvKind::Blimp);
     assert_eq!((p.steps_per_env, p.epochs(), p.advantage), (86_400, 45, Advantage::Gae));
     assert_eq!(p.target_kl * p.kl_factor, 0.03);
-    assert_eq!((p.episode_mode, p.rule5, p.reward_variant), (EpisodeMode::TerminateOnHit, Rule5Choice::Hinf, RewardVariant::Paper));
+    assert_eq!(
+        (p.episode_mode, p.rule5, p.reward_variant),
+        (EpisodeMode::TerminateOnHit, Rule5Choice::Hinf, RewardVariant::Paper)
+    );
     assert!(!p.observe_previous_command);
     // and the code where it is silent.
     assert_eq!((p.clip_coef, p.value_target, p.kl_rule), (0.5, ValueTarget::RewardToGo, KlRule::SkipMinibatch));
     assert_eq!((p.actor_hidden.clone(), p.reset_optimizer_each_epoch), (vec![64, 64], true));
+}
+
+/// The default is `original` with the three departures docs/training.md
+/// justifies by measurement, and nothing else; the turtle's original ends
+/// every episode at its goal and shows the current u (TurtleEnv.py).
+#[test]
+fn the_default_is_the_original_with_its_three_measured_departures() {
+    for env in [EnvKind::Blimp, EnvKind::Turtle] {
+        let d = PpoConfig::default_preset(env);
+        assert_eq!(
+            (d.value_norm, d.value_target, d.advantage),
+            (ValueNorm::Popart, ValueTarget::LambdaReturn, Advantage::Gae)
+        );
+        let undone = PpoConfig {
+            preset: "original".into(),
+            value_norm: ValueNorm::Off,
+            value_target: ValueTarget::RewardToGo,
+            advantage: Advantage::LambdaReturn,
+            ..d
+        };
+        assert_eq!(undone, PpoConfig::original(env), "{env:?}");
+    }
+    let t = PpoConfig::original(EnvKind::Turtle);
+    assert_eq!((t.episode_mode, t.observe_previous_command, t.clip_coef), (EpisodeMode::TerminateOnHit, false, 0.25));
 }
 
 /// Every preset, both environments: the TOML it writes reads back as
@@ -101,9 +128,8 @@ fn a_runs_preset_round_trips_through_training_json() {
     // --preset against a file naming another preset is refused, naming both.
     let other = root.join("other.toml");
     std::fs::write(&other, "preset = \"paper\"\n").unwrap();
-    let e = train(&turtle_opts(&root.join("clash"), Some(&other), Some("original")), |_, _, _| {})
-        .unwrap_err()
-        .to_string();
+    let e =
+        train(&turtle_opts(&root.join("clash"), Some(&other), Some("original")), |_, _, _| {}).unwrap_err().to_string();
     assert!(e.contains("preset = \"paper\"") && e.contains("--preset original"), "{e}");
     // --preset alone.
     let s = train(&turtle_opts(&root.join("paper"), None, Some("paper")), |_, _, _| {});
@@ -118,7 +144,10 @@ fn old_complete_configs_read_as_what_they_ran() {
     let path = format!("{}/models/policies/physical-blimp-hinf-ppo/config.toml", env!("CARGO_MANIFEST_DIR"));
     let old = PpoConfig::load(EnvKind::Blimp, Path::new(&path)).unwrap();
     assert_eq!((old.advantage, old.value_target), (Advantage::Gae, ValueTarget::LambdaReturn));
-    assert_eq!((old.kl_rule, old.adv_norm_scope, old.value_norm), (KlRule::StopEpoch, AdvNormScope::Minibatch, ValueNorm::Off));
+    assert_eq!(
+        (old.kl_rule, old.adv_norm_scope, old.value_norm),
+        (KlRule::StopEpoch, AdvNormScope::Minibatch, ValueNorm::Off)
+    );
     assert_eq!((old.critic_head_gain, old.rule5, old.actor_hidden.clone()), (0.6, Rule5Choice::Hinf, vec![64, 64, 64]));
     assert!(!old.tracking_on_observation && !old.observe_previous_command && old.envelope_m == 173.2);
     let partial = PpoConfig::from_toml_str(EnvKind::Blimp, "preset = \"paper\"\nclip_coef = 0.3\n", "p.toml").unwrap();

@@ -51,9 +51,10 @@ impl Task {
     }
 }
 
-/// The paper preset's environment settings of `blimpsim train`
-/// (`rl::PpoConfig::paper`): cyclic waypoints, -100 on failure, the
-/// 173.2 m envelope. Kept here as numbers because `rl` is behind the
+/// The environment settings the bundled blimp agents trained with (the
+/// old default of `blimpsim train`, before its presets): cyclic
+/// waypoints, -100 on failure, the 173.2 m envelope. The presets train
+/// with neither penalty nor envelope (docs/training.md, Presets). Kept here as numbers because `rl` is behind the
 /// libtorch feature that this crate leaves out.
 pub const TRAIN_FAILURE_PENALTY: f64 = -100.0;
 pub const TRAIN_ENVELOPE_M: f64 = 173.2;

@@ -142,8 +142,8 @@ pub struct TrainRequest {
 
 impl TrainRequest {
     /// The request for `spec` into `out_dir`. The variant becomes a trainer
-    /// config (`requested.toml` in `out_dir`, written here): the paper's
-    /// settings, its training conditions (wind, random buoyancy) and its
+    /// config (`requested.toml` in `out_dir`, written here): the default
+    /// preset's settings, its training conditions (wind, random buoyancy) and its
     /// `ppo` overrides, which the trainer validates (an unknown key is an
     /// error naming it).
     pub fn prepare(spec: &TrainingSpec, out_dir: &Path) -> Result<Self, String> {
