@@ -157,12 +157,13 @@ pub fn sgemm_gflops(m: usize, k: usize, n: usize, threads: usize, rounds: usize)
     let once = || {
         let a = tch::Tensor::randn(&[m as i64, k as i64], (tch::Kind::Float, tch::Device::Cpu));
         let b = tch::Tensor::randn(&[k as i64, n as i64], (tch::Kind::Float, tch::Device::Cpu));
-        let mut out = a.mm(&b);
+        // The product is written into one buffer, as the update's are.
+        let out = a.mm(&b);
         // Enough repetitions for about 0.2 s on a 50 GFLOP/s core.
         let reps = ((1e10 / (2.0 * (m * k * n) as f64)) as usize).clamp(1, 100_000);
         let t = Instant::now();
         for _ in 0..reps {
-            out = a.mm_out(&mut out, &b);
+            let _ = a.mm_out(&out, &b);
         }
         std::hint::black_box(&out);
         2.0 * (m * k * n * reps) as f64 / t.elapsed().as_secs_f64() / 1e9

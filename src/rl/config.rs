@@ -369,6 +369,10 @@ impl PpoConfig {
     ///   faster than the original's baseline-free lambda-return (21.5
     ///   against 19.8 a step over epochs 10-14; hits 504 against 467).
     ///
+    /// At 15 epochs the agent is not measurably better for it (504 hits
+    /// against the original's 541, a return of 21.45 against 21.70 a
+    /// step): the default is chosen for its live critic.
+    ///
     /// Everything else is `original`'s: cyclic episodes measured worse
     /// (104 hits in 10 epochs against 136), and the project's older
     /// choices (3 tanh layers, clip 0.2, Adam kept, the paper's reward)
@@ -517,7 +521,7 @@ impl PpoConfig {
         pos(self.lr_final, "lr_final")?;
         pos(self.clip_coef, "clip_coef")?;
         pos(self.max_grad_norm, "max_grad_norm")?;
-        if !(self.envelope_m > 0.0) {
+        if self.envelope_m.is_nan() || self.envelope_m <= 0.0 {
             return Err(format!("envelope_m must be positive (inf: none), got {}", self.envelope_m));
         }
         pos(self.reward_scale, "reward_scale")?;
