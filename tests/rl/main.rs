@@ -11,5 +11,6 @@ mod env;
 mod health;
 mod policy;
 mod ppo;
+mod presets;
 mod torch;
 mod value_norm;
