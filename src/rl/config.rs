@@ -118,6 +118,14 @@ pub enum RolloutForward {
     Libtorch,
 }
 
+/// How the critic's minibatch steps are computed (see [`PpoConfig::critic_update`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CriticUpdate {
+    Libtorch,
+    Rust,
+}
+
 /// Every hyperparameter of a training run. A preset gives them all
 /// ([`PpoConfig::preset`]: `original`, `paper`, `default`); a TOML file
 /// overrides any of them.
@@ -226,6 +234,11 @@ pub struct PpoConfig {
     /// 2: the actor's update pass runs beside the critic's next one (the
     /// same numbers as 1, in less wall time on two cores).
     pub update_threads: usize,
+    /// The critic's minibatch steps on "libtorch" (autograd and its Adam)
+    /// or in plain "rust" (`rl::dense`: the same arithmetic with the Adam
+    /// step one pass over the parameters). The two round differently, so a
+    /// run is reproduced by the same choice only.
+    pub critic_update: CriticUpdate,
     // --- judging the run ---
     /// The learning-health rules (`[health]`, [`HealthRules`]): they warn,
     /// and stop a `--strict` run, but change no number of the training.
@@ -322,6 +335,7 @@ impl PpoConfig {
             torch_threads: 1,
             env_threads: 0,
             update_threads: 2,
+            critic_update: CriticUpdate::Libtorch,
             health: HealthRules::default(),
         }
     }
@@ -384,6 +398,9 @@ impl PpoConfig {
             value_norm: ValueNorm::Popart,
             value_target: ValueTarget::LambdaReturn,
             advantage: Advantage::Gae,
+            // Compute, not the algorithm: the critic's steps in plain Rust,
+            // 1.2x faster updates (docs/training.md).
+            critic_update: CriticUpdate::Rust,
             ..Self::original(env)
         }
     }
@@ -431,6 +448,7 @@ fn legacy_values() -> toml::Table {
     t.insert("critic_head_gain".into(), toml::Value::Float(0.6));
     t.insert("reward_scale".into(), toml::Value::Float(1.0));
     t.insert("value_norm".into(), toml::Value::String("off".into()));
+    t.insert("critic_update".into(), toml::Value::String("libtorch".into()));
     for (k, v) in [
         ("advantage", "gae"),
         ("value_target", "lambda_return"),

@@ -15,6 +15,7 @@
 //! [k x n] (y = x W + b) is a column-major (n x k) matrix W^T, so a layer is
 //! Y = W^T X + b.
 
+use super::adam::{ADAM_BETAS, ADAM_EPS, ADAM_FLUSH_EVERY};
 use crate::policy::NetShape;
 use nalgebra::{DMatrixView, DMatrixViewMut};
 
@@ -279,6 +280,129 @@ pub fn backward(
         }
     }
     affine_grads(grad, off[0], off[1], ni + nh, 4 * nh, &act.xh, dg, m, &mut scratch.transposed);
+}
+
+/// Adam over parameters held in Rust: the step of [`super::adam::Adam`]
+/// (clipping to the total norm, bias-corrected moments, the same epsilon,
+/// subnormal moments flushed every [`ADAM_FLUSH_EVERY`] steps) as one pass
+/// over the parameters instead of about eleven libtorch passes, each a
+/// memory stream over all of them (1.2 ms a step on the critic's 276 k).
+pub struct DenseAdam {
+    pub m: Vec<f32>,
+    pub v: Vec<f32>,
+    pub steps: i64,
+}
+
+impl DenseAdam {
+    /// Clips `grad` to `max_norm` and moves `params` one step; returns the
+    /// norm before clipping.
+    pub fn step(&mut self, params: &mut [f32], grad: &[f32], lr: f64, max_norm: f64) -> f64 {
+        let norm = sum_of_squares(grad).sqrt();
+        let scale = if norm.is_finite() && norm > max_norm { max_norm / (norm + 1e-6) } else { 1.0 } as f32;
+        self.steps += 1;
+        let (b1, b2) = ADAM_BETAS;
+        let bc1 = 1.0 - b1.powi(self.steps as i32);
+        let bc2 = 1.0 - b2.powi(self.steps as i32);
+        let (b1, b2) = (b1 as f32, b2 as f32);
+        let step = (lr / bc1) as f32;
+        let inv_sqrt_bc2 = (1.0 / bc2.sqrt()) as f32;
+        let eps = ADAM_EPS as f32;
+        for (((p, g), m), v) in params.iter_mut().zip(grad).zip(&mut self.m).zip(&mut self.v) {
+            let g = g * scale;
+            *m = b1 * *m + (1.0 - b1) * g;
+            *v = b2 * *v + (1.0 - b2) * g * g;
+            *p -= step * *m / (v.sqrt() * inv_sqrt_bc2 + eps);
+        }
+        if self.steps % ADAM_FLUSH_EVERY == 0 {
+            for x in self.m.iter_mut().chain(self.v.iter_mut()) {
+                if x.abs() < f32::MIN_POSITIVE {
+                    *x = 0.0;
+                }
+            }
+        }
+        norm
+    }
+}
+
+/// The sum of squares in f64 over eight interleaved partial sums (one
+/// running sum would be a dependency chain as long as the vector).
+fn sum_of_squares(x: &[f32]) -> f64 {
+    let mut acc = [0f64; 8];
+    let chunks = x.chunks_exact(8);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for (a, v) in acc.iter_mut().zip(c) {
+            *a += f64::from(*v) * f64::from(*v);
+        }
+    }
+    acc.iter().sum::<f64>() + rest.iter().map(|v| f64::from(*v) * f64::from(*v)).sum::<f64>()
+}
+
+/// The critic's minibatch step in plain Rust: forward, the gradient of the
+/// mean squared error against `ret`, one [`DenseAdam`] step. Rows are
+/// gathered from the epoch's data (row-major obs, h, c and targets).
+pub struct DenseCritic {
+    pub shape: NetShape,
+    pub params: Vec<f32>,
+    pub adam: DenseAdam,
+    act: Activations,
+    scratch: Scratch,
+    grad: Vec<f32>,
+    rows: (Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>),
+    d_out: Vec<f32>,
+}
+
+/// The epoch's critic inputs as plain vectors: obs (n x input), h and c
+/// (n x lstm), the targets (n).
+pub struct CriticRows {
+    pub obs: Vec<f32>,
+    pub h: Vec<f32>,
+    pub c: Vec<f32>,
+    pub ret: Vec<f32>,
+}
+
+impl DenseCritic {
+    pub fn new(shape: NetShape, params: Vec<f32>, adam: DenseAdam) -> Self {
+        let grad = vec![0.0; params.len()];
+        Self {
+            shape,
+            params,
+            adam,
+            act: Activations::default(),
+            scratch: Scratch::default(),
+            grad,
+            rows: Default::default(),
+            d_out: Vec::new(),
+        }
+    }
+
+    /// One step on the rows `idx` of `data`; returns the minibatch's loss.
+    pub fn step(&mut self, data: &CriticRows, idx: &[i64], lr: f64, max_norm: f64) -> f64 {
+        let (ni, nh) = (self.shape.input, self.shape.lstm);
+        let (x, h, c, ret) = &mut self.rows;
+        for v in [&mut *x, &mut *h, &mut *c, &mut *ret] {
+            v.clear();
+        }
+        for &i in idx {
+            let i = i as usize;
+            x.extend_from_slice(&data.obs[i * ni..(i + 1) * ni]);
+            h.extend_from_slice(&data.h[i * nh..(i + 1) * nh]);
+            c.extend_from_slice(&data.c[i * nh..(i + 1) * nh]);
+            ret.push(data.ret[i]);
+        }
+        forward(&self.shape, &self.params, x, h, c, &mut self.act);
+        let n = idx.len() as f32;
+        self.d_out.clear();
+        let mut loss = 0f64;
+        for (v, t) in self.act.output().iter().zip(ret.iter()) {
+            let e = v - t;
+            loss += f64::from(e * e);
+            self.d_out.push(2.0 * e / n);
+        }
+        backward(&self.shape, &self.params, &self.act, &self.d_out, &mut self.grad, &mut self.scratch);
+        self.adam.step(&mut self.params, &self.grad, lr, max_norm);
+        loss / idx.len() as f64
+    }
 }
 
 #[cfg(test)]

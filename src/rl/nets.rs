@@ -43,6 +43,13 @@ impl Net {
         Vec::<f32>::from(&self.flat)
     }
 
+    /// Overwrites every parameter with `values` (the flat layout).
+    pub fn load_values(&mut self, values: &[f32]) {
+        tch::no_grad(|| {
+            self.flat.copy_(&Tensor::of_slice(values));
+        });
+    }
+
     /// The LSTM cell: returns (h', c').
     pub fn lstm(&self, x: &Tensor, h: &Tensor, c: &Tensor) -> (Tensor, Tensor) {
         let gates = self.params[1].addmm(&Tensor::cat(&[x, h], 1), &self.params[0]);

@@ -48,6 +48,7 @@
 
 use super::adam::Adam;
 use super::buffer::{f32_tensor, to_f32, ActorData, Buffer, CriticData};
+use super::dense::{CriticRows, DenseAdam, DenseCritic};
 use super::metrics::{explained_variance, mean, moments, ActorStats, EpisodeTally, LearningHealth, UpdateStats};
 use super::nets::Net;
 use super::value_norm::ValueStats;
@@ -63,8 +64,8 @@ use tch::{Kind, Tensor};
 pub use super::buffer::{PolicyStep, Recurrent};
 pub use super::checkpoint::{read_checkpoint, write_atomically, CheckpointMeta, CHECKPOINT_FORMAT};
 pub use super::config::{
-    AdvNormScope, Advantage, EpisodeMode, KlRule, PpoConfig, PpoError, RolloutForward, Rule5Choice, ValueNorm,
-    ValueTarget,
+    AdvNormScope, Advantage, CriticUpdate, EpisodeMode, KlRule, PpoConfig, PpoError, RolloutForward, Rule5Choice,
+    ValueNorm, ValueTarget,
 };
 pub use super::metrics::EpochMetrics;
 // Torch-free types that acting and the sweep configs share with training.
@@ -359,8 +360,25 @@ impl Ppo {
                 order.clone()
             })
             .collect();
+        // The plain-Rust critic steps work on copies of the parameters and
+        // Adam's moments, written back after every pass (what the advantage
+        // recomputation and the next epoch read).
+        let dense = (cfg.critic_update == CriticUpdate::Rust).then(|| {
+            let adam = DenseAdam {
+                m: to_f32(&self.critic_opt.m),
+                v: to_f32(&self.critic_opt.v),
+                steps: self.critic_opt.steps,
+            };
+            let rows = CriticRows {
+                obs: to_f32(&critic_data.obs),
+                h: to_f32(&critic_data.h),
+                c: to_f32(&critic_data.c),
+                ret: to_f32(&critic_data.ret),
+            };
+            (DenseCritic::new(self.critic.shape.clone(), self.critic.to_vec(), adam), rows)
+        });
         let mut critic =
-            CriticSide { net: &mut self.critic, opt: &mut self.critic_opt, data: critic_data, loss: (0.0, 0) };
+            CriticSide { net: &mut self.critic, opt: &mut self.critic_opt, data: critic_data, loss: (0.0, 0), dense };
         let mut actor = ActorSide {
             net: &mut self.actor,
             opt: &mut self.actor_opt,
@@ -372,7 +390,19 @@ impl Ppo {
             &orders,
             &mut critic,
             &mut actor,
-            |c, order| critic_pass(c.net, c.opt, &c.data, order, &cfg, v_lr, &mut c.loss),
+            |c, order| match c.dense.as_mut() {
+                Some((dense, rows)) => {
+                    for chunk in order.chunks(cfg.minibatch_size) {
+                        c.loss.0 += dense.step(rows, chunk, v_lr, cfg.max_grad_norm);
+                        c.loss.1 += 1;
+                    }
+                    c.net.load_values(&dense.params);
+                    c.opt.m.copy_(&Tensor::of_slice(&dense.adam.m));
+                    c.opt.v.copy_(&Tensor::of_slice(&dense.adam.v));
+                    c.opt.steps = dense.adam.steps;
+                }
+                None => critic_pass(c.net, c.opt, &c.data, order, &cfg, v_lr, &mut c.loss),
+            },
             |a, order| actor_pass(a.net, a.opt, &a.data, order, &cfg, pi_lr, &mut a.stats),
             |c, a| {
                 if cfg.recompute_advantages {
@@ -450,6 +480,8 @@ struct CriticSide<'a> {
     opt: &'a mut Adam,
     data: CriticData,
     loss: (f64, usize),
+    /// `critic_update = "rust"`: the steps' network and Adam, and the data as vectors.
+    dense: Option<(DenseCritic, CriticRows)>,
 }
 
 /// The actor's share of an update, handed to the second thread whole.

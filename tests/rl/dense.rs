@@ -56,3 +56,32 @@ fn dense_matches_autograd_on_the_critic_and_actor_shapes() {
     check(NetShape { input: 8, lstm: 64, hidden: vec![64, 64, 64], output: 4, log_sigma: true }, 64, 2);
     check(NetShape { input: 3, lstm: 5, hidden: vec![], output: 2, log_sigma: false }, 7, 3);
 }
+
+/// The one-pass Adam against libtorch's in-place one: the same parameters
+/// and moments after 40 steps (clipping on, the subnormal flush at step 32
+/// included) on the same gradients.
+#[test]
+fn dense_adam_steps_as_the_libtorch_adam() {
+    use blimpsim::rl::adam::Adam;
+    use blimpsim::rl::dense::DenseAdam;
+    let n = 1000;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let mut p: Vec<f32> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let mut flat = Tensor::of_slice(&p);
+    let (mut torch, mut dense) = (Adam::new(n), DenseAdam { m: vec![0.0; n], v: vec![0.0; n], steps: 0 });
+    for step in 0..40 {
+        // Every fourth gradient is large enough to be clipped; one entry is always 0.
+        let scale = if step % 4 == 0 { 3.0 } else { 0.01 };
+        let g: Vec<f32> = (0..n).map(|i| if i == 7 { 0.0 } else { rng.random_range(-scale..scale) }).collect();
+        let nt = torch.step(&mut flat, &mut Tensor::of_slice(&g), 1e-3, 0.5);
+        let nd = dense.step(&mut p, &g, 1e-3, 0.5);
+        assert!((nt - nd).abs() <= 1e-5 * nt, "step {step}: norms {nt} vs {nd}");
+    }
+    let want = Vec::<f32>::from(&flat);
+    let worst = p.iter().zip(&want).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
+    assert!(worst < 1e-6, "parameters differ by {worst}");
+    let m = Vec::<f32>::from(&torch.m);
+    let worst_m = dense.m.iter().zip(&m).map(|(a, b)| (a - b).abs() / b.abs().max(1e-3)).fold(0f32, f32::max);
+    assert!(worst_m < 1e-5, "first moments differ by {worst_m} (relative)");
+    assert_eq!(torch.steps, dense.steps);
+}

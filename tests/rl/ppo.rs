@@ -420,3 +420,52 @@ fn adam_moments_of_a_stopped_gradient_flush_to_zero() {
     let p = Vec::<f32>::from(&flat);
     assert!(p.iter().zip(&after_first).all(|(a, b)| a.is_finite() && a != b), "{p:?} vs {after_first:?}");
 }
+
+/// The critic's steps in plain Rust (`critic_update = "rust"`) train as
+/// libtorch's do, to rounding: the same value losses and returns to 1e-3
+/// over three epochs of a blimp run (the rollouts see slightly different
+/// critics, so the figures drift apart by rounding only), the same run
+/// twice for the same seed, and a resume continues it exactly (constant
+/// learning rates: the schedule depends on the run's length).
+#[test]
+fn the_rust_critic_steps_train_as_libtorch_does() {
+    const CONSTANT_LR: &str = "pi_lr = 1e-4\nv_lr = 1e-4\nlr_final = 1e-4\n";
+    let root = tmp("critic-update");
+    let run = |name: &str, backend: &str, steps: u64, resume: bool| {
+        let text = format!(
+            "preset = \"default\"\nnum_envs = 2\nepoch_steps = 64\nupdate_epochs = 4\nminibatch_size = 32\ncritic_update = \"{backend}\"\n{CONSTANT_LR}"
+        );
+        let dir = root.join(name);
+        let cfg_dir = root.join(format!("{name}-{backend}-cfg"));
+        std::fs::create_dir_all(&cfg_dir).unwrap();
+        let cfg = write_config(&cfg_dir, &text);
+        let mut o = opts(&dir, Some(cfg), steps);
+        o.env = EnvKind::Blimp;
+        o.base = ControllerKind::Hinf;
+        o.q_dist = QDistribution::Uniform { low: 0.0, high: 1.0 };
+        o.resume = resume;
+        train(&o, |_, _, _| {}).unwrap();
+        dir
+    };
+    let column = |dir: &Path, name: &str| -> Vec<f64> {
+        let text = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+        let mut lines = text.lines();
+        let col = lines.next().unwrap().split(',').position(|c| c == name).unwrap();
+        lines.map(|l| l.split(',').nth(col).unwrap().parse().unwrap()).collect()
+    };
+    let torch = run("libtorch", "libtorch", 192, false);
+    let rust = run("rust", "rust", 192, false);
+    let again = run("rust-again", "rust", 192, false);
+    for name in ["value_loss", "return", "explained_variance"] {
+        let (a, b) = (column(&torch, name), column(&rust, name));
+        assert_eq!(a.len(), 3);
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x - y).abs() <= 1e-3 * x.abs().max(1.0), "{name}: libtorch {a:?}, rust {b:?}");
+        }
+    }
+    assert_eq!(metrics_without_time(&rust), metrics_without_time(&again), "same seed, same run");
+    let _ = std::fs::remove_dir_all(root.join("half"));
+    run("half", "rust", 128, false);
+    let resumed = run("half", "rust", 192, true);
+    assert_eq!(metrics_without_time(&rust), metrics_without_time(&resumed), "resume");
+}

@@ -13,7 +13,8 @@ use blimpsim::env::{EnvKind, QDistribution};
 use blimpsim::eval::controllers::ControllerKind;
 use blimpsim::eval::train::{blimp_training_config, terminates_on_hit, train, training_envs, TrainOptions};
 use blimpsim::rl::ppo::{
-    reward_to_go, AdvNormScope, Advantage, EpisodeMode, KlRule, PpoConfig, Rule5Choice, ValueNorm, ValueTarget,
+    reward_to_go, AdvNormScope, Advantage, CriticUpdate, EpisodeMode, KlRule, PpoConfig, Rule5Choice, ValueNorm,
+    ValueTarget,
 };
 use std::path::Path;
 
@@ -48,7 +49,8 @@ fn the_original_preset_is_the_authors_code_as_it_ran() {
 }
 
 /// The default is `original` with the three departures docs/training.md
-/// justifies by measurement, and nothing else; the turtle's original ends
+/// justifies by measurement, and nothing else but the critic's steps in
+/// plain Rust (compute: the same arithmetic); the turtle's original ends
 /// every episode at its goal and shows the current u (TurtleEnv.py).
 #[test]
 fn the_default_is_the_original_with_its_three_measured_departures() {
@@ -63,6 +65,7 @@ fn the_default_is_the_original_with_its_three_measured_departures() {
             value_norm: ValueNorm::Off,
             value_target: ValueTarget::RewardToGo,
             advantage: Advantage::LambdaReturn,
+            critic_update: CriticUpdate::Libtorch,
             ..d
         };
         assert_eq!(undone, PpoConfig::original(env), "{env:?}");
