@@ -138,11 +138,20 @@ pub fn forward(shape: &NetShape, params: &[f32], x: &[f32], h: &[f32], c: &[f32]
         for v in &mut g[3 * nh..] {
             *v = sigmoid(*v);
         }
-        for u in 0..nh {
-            let c2 = g[nh + u] * act.c_in[s * nh + u] + g[u] * g[2 * nh + u];
-            let tc = tanh(c2);
-            act.tanh_c[s * nh + u] = tc;
-            h2[s * nh + u] = g[3 * nh + u] * tc;
+        // Zipped slices rather than indices, so the loop has no bounds
+        // checks and compiles to vector instructions (the same arithmetic).
+        let (gi, rest) = g.split_at(nh);
+        let (gf, rest) = rest.split_at(nh);
+        let (gg, go) = rest.split_at(nh);
+        let c_in = &act.c_in[s * nh..(s + 1) * nh];
+        let tanh_c = &mut act.tanh_c[s * nh..(s + 1) * nh];
+        let h_out = &mut h2[s * nh..(s + 1) * nh];
+        for ((((((tc, h), &i), &f), &gv), &o), &c) in
+            tanh_c.iter_mut().zip(h_out.iter_mut()).zip(gi).zip(gf).zip(gg).zip(go).zip(c_in)
+        {
+            let c2 = f * c + i * gv;
+            *tc = tanh(c2);
+            *h = o * *tc;
         }
     }
     let mut prev = nh;
@@ -267,16 +276,23 @@ pub fn backward(
     dg.resize(4 * nh * m, 0.0);
     for s in 0..m {
         let g = &act.gates[s * 4 * nh..(s + 1) * 4 * nh];
+        let (gi, rest) = g.split_at(nh);
+        let (gf, rest) = rest.split_at(nh);
+        let (gg, go) = rest.split_at(nh);
         let d = &mut dg[s * 4 * nh..(s + 1) * 4 * nh];
+        let (di, rest) = d.split_at_mut(nh);
+        let (df, rest) = rest.split_at_mut(nh);
+        let (dgg, dgo) = rest.split_at_mut(nh);
+        let rows = s * nh..(s + 1) * nh;
+        let (tcs, dhs, cs) = (&act.tanh_c[rows.clone()], &dh[rows.clone()], &act.c_in[rows]);
         for u in 0..nh {
-            let (i, f, gg, o) = (g[u], g[nh + u], g[2 * nh + u], g[3 * nh + u]);
-            let tc = act.tanh_c[s * nh + u];
-            let dhv = dh[s * nh + u];
+            let (i, f, gv, o) = (gi[u], gf[u], gg[u], go[u]);
+            let (tc, dhv) = (tcs[u], dhs[u]);
             let dc = dhv * o * (1.0 - tc * tc);
-            d[u] = dc * gg * i * (1.0 - i);
-            d[nh + u] = dc * act.c_in[s * nh + u] * f * (1.0 - f);
-            d[2 * nh + u] = dc * i * (1.0 - gg * gg);
-            d[3 * nh + u] = dhv * tc * o * (1.0 - o);
+            di[u] = dc * gv * i * (1.0 - i);
+            df[u] = dc * cs[u] * f * (1.0 - f);
+            dgg[u] = dc * i * (1.0 - gv * gv);
+            dgo[u] = dhv * tc * o * (1.0 - o);
         }
     }
     affine_grads(grad, off[0], off[1], ni + nh, 4 * nh, &act.xh, dg, m, &mut scratch.transposed);
