@@ -203,7 +203,7 @@ impl Layer {
 /// for an exact product), e^r by its degree-6 minimax polynomial (the
 /// Cephes coefficients), 2^n written into the exponent bits. Within 2 ulp
 /// of e^x on [-87, 88]; arguments outside are clamped.
-fn exp_f32(x: f32) -> f32 {
+pub fn exp_f32(x: f32) -> f32 {
     const LOG2E: f32 = std::f32::consts::LOG2_E;
     const LN2_HI: f32 = 0.693_359_4;
     const LN2_LO: f32 = -2.121_944_4e-4;
@@ -223,13 +223,13 @@ fn exp_f32(x: f32) -> f32 {
     er * f32::from_bits(t.to_bits().wrapping_add(127) << 23)
 }
 
-fn sigmoid(x: f32) -> f32 {
+pub fn sigmoid(x: f32) -> f32 {
     1.0 / (1.0 + exp_f32(-x))
 }
 
 /// tanh, branch-free: an odd polynomial below |x| = 0.625 (the Cephes
 /// coefficients, where 1 - 2 / (e^2x + 1) would cancel), that expression above.
-fn tanh(x: f32) -> f32 {
+pub fn tanh(x: f32) -> f32 {
     let a = x.abs();
     let s = x * x;
     let mut p = -5.704_988_7e-3f32;
@@ -335,5 +335,25 @@ impl Network {
         }
         head.forward(if hidden.is_empty() { h } else { &a }, out, &mut s.xt);
         (s.a, s.b) = (a, b);
+    }
+}
+
+#[cfg(test)]
+mod activation_tests {
+    use super::*;
+
+    #[test]
+    fn exp_f32_is_within_two_ulp_and_tanh_sigmoid_follow() {
+        let mut x = -87.0f32;
+        while x < 88.0 {
+            let want = f64::from(x).exp();
+            let err = (f64::from(exp_f32(x)) - want).abs() / want;
+            assert!(err < 2.0 * f64::from(f32::EPSILON), "exp({x}): relative error {err:e}");
+            x += 0.001;
+        }
+        for x in [-30.0f32, -3.0, -0.7, -0.5, 0.0, 1e-3, 0.6, 0.7, 4.0, 30.0] {
+            assert!((tanh(x) - x.tanh()).abs() <= 2.0 * f32::EPSILON * x.tanh().abs().max(1e-3), "tanh({x})");
+            assert!((sigmoid(x) - 1.0 / (1.0 + (-x).exp())).abs() < 1e-6, "sigmoid({x})");
+        }
     }
 }

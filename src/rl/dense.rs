@@ -7,7 +7,8 @@
 //! on the GEMMs themselves (docs/training.md, "Where the update's time
 //! goes"). Here each layer is one GEMM (nalgebra's, which runs
 //! `matrixmultiply`'s AVX2/FMA kernels: 64-67 GFLOP/s on the critic's
-//! shapes, as OpenBLAS) and one fused pass for its activation.
+//! shapes, as OpenBLAS) and one fused pass for its activation (the
+//! branch-free tanh and sigmoid the acting networks of `policy::net` use).
 //!
 //! Layout: a minibatch of m rows is held as column-major matrices of
 //! (features x m), each column one sample, which is the same memory as the
@@ -16,6 +17,9 @@
 //! Y = W^T X + b.
 
 use super::adam::{ADAM_BETAS, ADAM_EPS, ADAM_FLUSH_EVERY};
+// The activations the acting networks use (`policy::net`): training and
+// acting share one tanh and one sigmoid.
+use crate::policy::net::{sigmoid, tanh};
 use crate::policy::NetShape;
 use nalgebra::{DMatrixView, DMatrixViewMut};
 
@@ -42,45 +46,6 @@ impl Activations {
     pub fn output(&self) -> &[f32] {
         &self.out
     }
-}
-
-/// e^x in f32 to within 2 ulp over the range the activations use (Cephes'
-/// expf: x = n ln 2 + r, a degree-6 polynomial in r, 2^n from the exponent
-/// bits). Written without calls or branches so that a loop over a layer
-/// compiles to vector instructions; libm's expf is a call per element.
-#[inline(always)]
-pub fn exp_f32(x: f32) -> f32 {
-    const LOG2E: f32 = std::f32::consts::LOG2_E;
-    // ln 2 in two parts, so that n ln 2 is exact in its first.
-    const LN2_HI: f32 = 0.693_359_4;
-    const LN2_LO: f32 = -2.121_944_4e-4;
-    // Adding and subtracting 1.5 x 2^23 rounds to the nearest integer.
-    const ROUND: f32 = 12_582_912.0;
-    // max and min, not clamp: clamp's NaN rule keeps the loop scalar.
-    #[allow(clippy::manual_clamp)]
-    let x = x.max(-87.0).min(88.0);
-    let n = (x * LOG2E + ROUND) - ROUND;
-    let r = x - n * LN2_HI - n * LN2_LO;
-    let mut p = 1.987_569_2e-4f32;
-    p = p * r + 1.398_199_9e-3;
-    p = p * r + 8.333_452e-3;
-    p = p * r + 4.166_579_6e-2;
-    p = p * r + 1.666_666_5e-1;
-    p = p * r + 0.5;
-    let y = p * r * r + r + 1.0;
-    y * f32::from_bits(((n as i32 + 127) as u32) << 23)
-}
-
-fn sigmoid(x: f32) -> f32 {
-    1.0 / (1.0 + exp_f32(-x))
-}
-
-/// tanh through one exp: 1 - 2 / (e^{2x} + 1) (|x| > 15 is +-1 to f32's
-/// precision, and the bound keeps e^{2x} finite).
-fn tanh(x: f32) -> f32 {
-    #[allow(clippy::manual_clamp)]
-    let e = exp_f32(2.0 * x.max(-15.0).min(15.0));
-    1.0 - 2.0 / (e + 1.0)
 }
 
 /// Offsets of every parameter block of `shape` in the flat vector.
@@ -418,25 +383,5 @@ impl DenseCritic {
         backward(&self.shape, &self.params, &self.act, &self.d_out, &mut self.grad, &mut self.scratch);
         self.adam.step(&mut self.params, &self.grad, lr, max_norm);
         loss / idx.len() as f64
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn exp_f32_is_within_two_ulp_and_tanh_sigmoid_follow() {
-        let mut x = -87.0f32;
-        while x < 88.0 {
-            let want = f64::from(x).exp();
-            let err = (f64::from(exp_f32(x)) - want).abs() / want;
-            assert!(err < 2.0 * f64::from(f32::EPSILON), "exp({x}): relative error {err:e}");
-            x += 0.001;
-        }
-        for x in [-30.0f32, -3.0, -0.5, 0.0, 1e-3, 0.7, 4.0, 30.0] {
-            assert!((tanh(x) - x.tanh()).abs() < 1e-6, "tanh({x})");
-            assert!((sigmoid(x) - 1.0 / (1.0 + (-x).exp())).abs() < 1e-6, "sigmoid({x})");
-        }
     }
 }
