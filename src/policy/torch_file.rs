@@ -159,7 +159,8 @@ fn u32_at(b: &[u8], at: usize) -> Option<u32> {
     b.get(at..at + 4).map(|s| u32::from_le_bytes([s[0], s[1], s[2], s[3]]))
 }
 
-/// The entries of a ZIP archive of stored entries, by name, each CRC-checked.
+/// The stored entries of a ZIP archive, by name, each CRC-checked; the
+/// TorchScript sources under `code/`, which may be deflated, are left out.
 fn zip_entries(b: &[u8]) -> Result<HashMap<String, &[u8]>, String> {
     const EOCD: u32 = 0x0605_4b50;
     const CENTRAL: u32 = 0x0201_4b50;
@@ -194,7 +195,15 @@ fn zip_entries(b: &[u8]) -> Result<HashMap<String, &[u8]>, String> {
         let name = String::from_utf8(name.to_vec()).map_err(|_| bad("name is not UTF-8"))?;
         let bad = |what: String| format!("ZIP entry {name}: {what}");
         if method != 0 {
-            return Err(bad(format!("compression method {method}; libtorch stores entries uncompressed")));
+            // libtorch deflates a TorchScript archive's `code/` sources once
+            // they pass a couple of hundred bytes (a checkpoint's seven
+            // tensors do); we never read them. Tensors and their pickle are
+            // always stored, so a compressed one means a foreign writer.
+            if name.contains("/code/") {
+                at += 46 + name_len + extra_len + comment_len;
+                continue;
+            }
+            return Err(bad(format!("compression method {method}; libtorch stores tensors uncompressed")));
         }
         if u32_at(b, local) != Some(LOCAL) {
             return Err(bad(format!("no local header at offset {local}")));

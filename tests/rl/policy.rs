@@ -112,3 +112,42 @@ fn rust_and_libtorch_rollouts_agree_before_and_after_an_update() {
         }
     }
 }
+
+/// `fly --policy run/checkpoint.pt` flies a run before it ends: a training
+/// checkpoint reads as the same actor as its `policy.pt`. libtorch deflates
+/// the checkpoint's TorchScript source (seven tensors make it long enough),
+/// which the reader once refused.
+#[test]
+fn a_training_checkpoint_reads_as_its_policy_file() {
+    use blimpsim::rl::ppo::{Ppo, RunInfo};
+    let run = RunInfo {
+        env: "blimp".into(),
+        base: "hinf".into(),
+        q_dist: "uniform:0,1".into(),
+        seed: 5,
+        obs_dim: 8,
+        act_dim: 4,
+    };
+    let mut cfg = PpoConfig::default_preset(blimpsim::env::EnvKind::Blimp);
+    cfg.num_envs = 2;
+    let ppo = Ppo::new(cfg, run).unwrap();
+    let dir = std::env::temp_dir().join(format!("blimpsim-ckpt-policy-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let ckpt = dir.join("checkpoint.pt");
+    ppo.save_checkpoint(&ckpt).unwrap();
+    blimpsim::rl::policy::save_policy(&ppo, &dir).unwrap();
+    // The case that matters: some entry of the checkpoint is deflated.
+    let bytes = std::fs::read(&ckpt).unwrap();
+    let deflated = bytes
+        .windows(4)
+        .enumerate()
+        .filter(|(_, w)| *w == b"PK\x01\x02")
+        .any(|(i, _)| u16::from_le_bytes([bytes[i + 10], bytes[i + 11]]) == 8);
+    assert!(deflated, "no deflated entry in the checkpoint: the test no longer covers the case");
+    let from_ckpt = Policy::load(&ckpt).unwrap();
+    let from_policy = Policy::load(&dir).unwrap();
+    assert!(from_ckpt.actor() == from_policy.actor(), "the checkpoint's actor differs from policy.pt's");
+    assert_eq!(from_ckpt.run.seed, 5);
+    assert_eq!(from_ckpt.config_toml, from_policy.config_toml);
+    let _ = std::fs::remove_dir_all(&dir);
+}
