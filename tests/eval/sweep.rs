@@ -571,3 +571,22 @@ fn controller_filter_keeps_commas_inside_parentheses() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("unbalanced '('"));
     assert!(!out.join("results.csv").exists() && !out.join("policies").exists(), "a dry run writes nothing");
 }
+
+/// A trial that cannot load its policy names the file and what is wrong
+/// with it (the sweep once kept only "loading the PPO policy X").
+#[test]
+fn a_bad_policy_file_is_named_with_its_cause() {
+    let dir = tmp("badpolicy");
+    let junk = dir.join("junk.pt");
+    std::fs::write(&junk, b"not a policy").unwrap();
+    let text = format!(
+        "{}\n[[controllers]]\nname = \"H-infinity-PPO\"\nkind = \"hinf-ppo\"\nq = [0.5]\npolicy = \"{}\"\n",
+        small_sweep_text(1),
+        junk.display()
+    );
+    let cfg = write_config(&dir, &text);
+    let sweep = Sweep::load(&cfg, None).unwrap();
+    let e = sweep::run(&sweep, &opts(&dir.join("out"), 1, None)).unwrap_err().to_string();
+    assert!(e.contains("junk.pt") && e.contains("not a readable policy file"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -61,6 +61,20 @@ pub fn mean_ground_speed(samples: &[(f64, [f64; 3])]) -> f64 {
     path / dt
 }
 
+/// An error and its causes, joined as `anyhow`'s `{:#}` joins them: a
+/// trial's message goes into a `SweepError` by value, and without its causes
+/// "loading the PPO policy X" would not say what is wrong with X.
+fn with_causes(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        text.push_str(": ");
+        text.push_str(&c.to_string());
+        cause = c.source();
+    }
+    text
+}
+
 /// Flies one trial. `log` writes its MCAP run log; `keep_trajectory`
 /// returns positions at 1 Hz for the trajectory plots.
 pub fn run_trial(
@@ -76,13 +90,13 @@ pub fn run_trial(
     let report = match log {
         None => {
             let mut on_step = |s: &FlyStep<'_>| samples.push((s.result.info.time_s, s.result.info.pose.position_m));
-            fly(&plan.opts, &mut on_step).map_err(|e| fail(e.to_string()))?
+            fly(&plan.opts, &mut on_step).map_err(|e| fail(with_causes(&e)))?
         }
         Some(path) => {
             let cmd = vec!["blimpsim".into(), "sweep".into(), describe(sweep, t)];
             let keep = crate::eval::logged::Keep::InMemory;
             let (report, run) =
-                crate::eval::logged::fly_logged(&plan.opts, cmd, Some(path), keep).map_err(|e| fail(e.to_string()))?;
+                crate::eval::logged::fly_logged(&plan.opts, cmd, Some(path), keep).map_err(|e| fail(with_causes(&e)))?;
             samples = run.steps.iter().map(|s| (s.time_s, s.position_m)).collect();
             report
         }
