@@ -158,6 +158,7 @@ pub fn blimp_training_config(cfg: &PpoConfig, base: ControllerKind) -> BlimpNavC
     nav.max_waypoint_distance_m = cfg.envelope_m.is_finite().then_some(cfg.envelope_m);
     nav.applied_thrust_max = (cfg.training_thrust_max < 1.0).then_some(cfg.training_thrust_max);
     nav.reward.agreement_bonus = cfg.agreement_bonus;
+    nav.buoyancy_rule = cfg.training_buoyancy;
     nav.tracking_on_observation = cfg.tracking_on_observation;
     nav.reward.rule5 = match (cfg.rule5, base) {
         (Rule5Choice::ByBase, ControllerKind::Pid) => Rule5Form::Pid,

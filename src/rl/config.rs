@@ -7,6 +7,7 @@ use crate::env::api::EnvError;
 use crate::env::blimp_task::{RewardVariant, TrainingConditions};
 use crate::env::EnvKind;
 use crate::policy::NetShape;
+use crate::physics::BuoyancyRule;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -159,6 +160,13 @@ pub struct PpoConfig {
     /// Blimp: the value of the paper's Delta rule 4 (+1 while agent and
     /// controller tilt the servo the same way; 0 drops it, a probe).
     pub agreement_bonus: f64,
+    /// Blimp: what the training's buoyancy level 1 means. "authors_test":
+    /// the helium the authors' vehicle trained with (its URDF default,
+    /// which is also their test's b = 1: 1.61 N heavy on the gazebo plant,
+    /// the same fraction of the weight on the physical one;
+    /// gazebo-vehicle.md sections 4 and 9). "lift_ratio": neutrally
+    /// buoyant, what the trainer did before this key.
+    pub training_buoyancy: BuoyancyRule,
     // --- rollout ---
     pub num_envs: usize,
     /// Steps per environment over the whole run (N_step).
@@ -298,6 +306,7 @@ impl PpoConfig {
             randomize_conditions: TrainingConditions::Nominal,
             training_thrust_max: 1.0,
             agreement_bonus: 1.0,
+            training_buoyancy: BuoyancyRule::AuthorsTest,
             num_envs: if blimp { 7 } else { 8 },
             steps_per_env: if blimp { 864_000 } else { 50_000 },
             epoch_steps: if blimp { 1920 } else { 1000 },
@@ -449,6 +458,7 @@ fn legacy_values() -> toml::Table {
     t.insert("reward_scale".into(), toml::Value::Float(1.0));
     t.insert("value_norm".into(), toml::Value::String("off".into()));
     t.insert("critic_update".into(), toml::Value::String("libtorch".into()));
+    t.insert("training_buoyancy".into(), toml::Value::String("lift_ratio".into()));
     for (k, v) in [
         ("advantage", "gae"),
         ("value_target", "lambda_return"),

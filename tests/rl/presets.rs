@@ -153,6 +153,7 @@ fn old_complete_configs_read_as_what_they_ran() {
     );
     assert_eq!((old.critic_head_gain, old.rule5, old.actor_hidden.clone()), (0.6, Rule5Choice::Hinf, vec![64, 64, 64]));
     assert!(!old.tracking_on_observation && !old.observe_previous_command && old.envelope_m == 173.2);
+    assert_eq!(old.training_buoyancy, blimpsim::physics::BuoyancyRule::LiftRatio, "trained neutrally buoyant");
     let partial = PpoConfig::from_toml_str(EnvKind::Blimp, "preset = \"paper\"\nclip_coef = 0.3\n", "p.toml").unwrap();
     assert_eq!(partial, PpoConfig { clip_coef: 0.3, ..PpoConfig::paper(EnvKind::Blimp) });
 }
@@ -257,4 +258,33 @@ fn reward_to_go_matches_a_hand_case() {
     let r = [1.0, 2.0, 3.0, 4.0];
     let g = reward_to_go(&r, &[9.0, 0.0, 9.0, 8.0], &[false, true, false, true], 0.5);
     assert_eq!(g, vec![1.0 + 0.5 * 2.0, 2.0, 3.0 + 0.5 * 8.0, 4.0 + 0.5 * 8.0]);
+}
+
+/// The authors trained at their vehicle's default helium (gazebo-vehicle.md
+/// section 9: no buoyancy sampling, b = 1 from the URDF), which is their
+/// test's b = 1: the presets train 1.61 N heavy on the gazebo plant, and
+/// the same fraction of the weight heavy on the physical one.
+#[test]
+fn the_presets_train_at_the_authors_helium() {
+    use blimpsim::mujoco::Model;
+    use blimpsim::physics::plant::PlantSpec;
+    use blimpsim::physics::{Blimp, BlimpConfig, BuoyancyRule};
+    let net_n = |plant: PlantSpec, rule: BuoyancyRule| {
+        let model = std::sync::Arc::new(Model::from_xml_path(&plant.model_path()).unwrap());
+        let mut b = Blimp::new(model, &BlimpConfig { buoyancy_level: 1.0, buoyancy_rule: rule, ..Default::default() })
+            .unwrap();
+        b.reset([0.0, 0.0, 100.0], 0.0, 0).unwrap();
+        (b.lift_n() - b.weight_n(), b.weight_n())
+    };
+    for preset in ["original", "paper", "default"] {
+        let cfg = PpoConfig::preset(preset, EnvKind::Blimp).unwrap();
+        let nav = blimp_training_config(&cfg, ControllerKind::Hinf);
+        assert_eq!(nav.buoyancy_rule, BuoyancyRule::AuthorsTest, "{preset}");
+    }
+    let (gazebo, w_gazebo) = net_n(PlantSpec::Gazebo, BuoyancyRule::AuthorsTest);
+    assert!((gazebo + 1.61).abs() < 0.05, "gazebo plant at the authors' helium: {gazebo:.3} N");
+    let (physical, w_physical) = net_n(PlantSpec::Physical, BuoyancyRule::AuthorsTest);
+    assert!((physical / w_physical - gazebo / w_gazebo).abs() < 1e-3, "{physical} N of {w_physical} N");
+    let (neutral, _) = net_n(PlantSpec::Gazebo, BuoyancyRule::LiftRatio);
+    assert!(neutral.abs() < 0.05, "lift_ratio b = 1 is neutral: {neutral:.3} N");
 }
