@@ -1,6 +1,8 @@
 """The registered environments against Gymnasium's checker and the Rust
 env's layout."""
 
+import warnings
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -15,6 +17,16 @@ IDS = ["blimpsim/BlimpCoil-v0", "blimpsim/BlimpWaypoints-v0", "blimpsim/Turtle-v
 def test_check_env_passes(env_id):
     env = gym.make(env_id)
     check_env(env.unwrapped, skip_render_check=True)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", IDS[:2])
+def test_check_env_passes_with_rgb_array_rendering(env_id):
+    # Gymnasium's render check too (the test above skips it: no render_mode).
+    env = gym.make(env_id, render_mode="rgb_array", width=64, height=48)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped)
     env.close()
 
 
