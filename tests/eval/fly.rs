@@ -254,6 +254,59 @@ fn bad_fly_options_fail_cleanly() {
     }
 }
 
+/// Where a trained policy only acts, its forward pass is the plain-Rust one
+/// (`blimpsim` links no libtorch; issue 21): `replay --verify` re-flies a
+/// policy's flight bit for bit, and a sweep cell flying a bundled policy
+/// gives every trial exactly the flight `fly` gives that trial's seed.
+#[test]
+fn policy_flights_verify_and_sweep_exactly_as_fly_flies_them() {
+    let policy = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/policies/turtle-hinf-ppo");
+    let fly_args = |seed: u64| {
+        let mut a: Vec<std::ffi::OsString> =
+            ["fly", "--env", "turtle", "--controller", "hinf-ppo", "--q", "0.5", "--protocol", "paper", "--policy"]
+                .map(Into::into)
+                .to_vec();
+        a.push(policy.clone().into());
+        a.extend(["--seed".into(), seed.to_string().into()]);
+        a
+    };
+    let path = tmp("turtle-policy.mcap");
+    let out = blimpsim().args(fly_args(3)).arg("--log").arg(&path).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = blimpsim().arg("replay").arg(&path).arg("--verify").output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && stdout.contains("verify: OK"), "{stdout}{}", String::from_utf8_lossy(&out.stderr));
+
+    let dir = crate::common::fresh_dir("blimpsim-eval-fly", "policy-sweep");
+    let config = dir.join("sweep.toml");
+    let text = format!(
+        "name = \"policy-sweep\"\nenv = \"turtle\"\nprotocol = \"paper\"\ntrials = 2\nbase_seed = 3\n\n\
+         [[controllers]]\nname = \"H-infinity-PPO\"\nkind = \"hinf-ppo\"\nq = [0.5]\npolicy = {:?}\n",
+        policy.display().to_string()
+    );
+    std::fs::write(&config, text).unwrap();
+    let out = blimpsim().arg("sweep").arg(&config).arg("--out").arg(dir.join("out")).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let results = std::fs::read_to_string(dir.join("out/results.csv")).unwrap();
+    let rows: Vec<_> =
+        results.lines().skip(1).map(|l| blimpsim::eval::sweep::results::TrialRow::parse(l).unwrap()).collect();
+    assert_eq!(rows.len(), 2, "{results}");
+    for row in rows {
+        let out = blimpsim().args(fly_args(row.seed)).arg("--json").output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["controller"], "hinf-ppo");
+        assert_eq!(
+            (v["success"].as_bool(), v["T_steps"].as_u64(), v["L_m"].as_f64(), v["E"].as_f64()),
+            (Some(row.success), Some(row.t_steps), row.l_m, row.e),
+            "trial {} (seed {})",
+            row.trial,
+            row.seed
+        );
+        assert!(row.success && row.l_m.is_some(), "a trial that measured nothing proves little: {row:?}");
+    }
+}
+
 #[test]
 fn replay_cli_verifies_and_rejects_garbage() {
     let path = tmp("cli.mcap");
