@@ -1,6 +1,6 @@
 //! `blimpsim._core`, the extension module under the `blimpsim` Python
 //! package: environments ([`env::Env`], [`vector::VecEnv`]), the renderer,
-//! the exceptions and the native figures the Python benchmark compares with.
+//! trained agents ([`policy::Policy`], torch-free), the exceptions and the native figures the Python benchmark compares with.
 //!
 //! A MuJoCo engine error in a step (`mju_error`, e.g. a custom MJCF whose
 //! `<size nstack>` is too small) comes back from the core as an error
@@ -13,6 +13,7 @@ mod bench;
 mod convert;
 mod env;
 mod errors;
+mod policy;
 mod render;
 mod spec;
 mod task;
@@ -30,6 +31,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::Env>()?;
     m.add_class::<vector::VecEnv>()?;
     m.add_class::<render::Renderer>()?;
+    m.add_class::<policy::Policy>()?;
     m.add_function(wrap_pyfunction!(episode_seed, m)?)?;
     m.add_function(wrap_pyfunction!(bench::native_vec_steps_per_s, m)?)?;
     m.add_function(wrap_pyfunction!(bench::native_step_s, m)?)?;

@@ -16,6 +16,11 @@ raises :class:`blimpsim.SimulationError` with MuJoCo's message::
 
     env = gym.make("blimpsim/BlimpCoil-v0", controller="hinf", q=1.0)
     obs, info = env.reset(seed=0)
+
+:class:`blimpsim.Policy` acts as a trained agent (``models/policies/*``, a
+``train --out`` folder) through the core's plain-Rust forward pass, without
+libtorch: ``a = policy.act(obs)`` is the residual action ``fly --policy``
+takes (call ``policy.reset()`` at each new episode).
 """
 
 import gymnasium as _gym
@@ -26,6 +31,7 @@ from ._core import (
     BlimpError,
     ConfigError,
     NeedsResetError,
+    Policy,
     SimulationError,
     episode_seed,
 )
@@ -48,6 +54,7 @@ __all__ = [
     "BlimpWaypointsEnv",
     "ConfigError",
     "NeedsResetError",
+    "Policy",
     "SimulationError",
     "TurtleEnv",
     "episode_seed",
