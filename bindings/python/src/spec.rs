@@ -87,6 +87,10 @@ pub struct Spec {
     pub episode_steps: Option<u64>,
     /// Turtle: the 100-goal test episode of `fly --env turtle` instead of training.
     pub turtle_test: bool,
+    /// Blimp: the observation after step t shows the base command u and q
+    /// that step t was mixed with (one step old), as the `original` and
+    /// default training presets do; off shows the coming step's.
+    pub observe_previous_command: bool,
     pub log_path: Option<PathBuf>,
 }
 
@@ -205,11 +209,22 @@ const KNOWN: &[&str] = &[
     "envelope_m",
     "episode_steps",
     "episode",
+    "observe_previous_command",
     "log_path",
 ];
 
-const BLIMP_ONLY: &[&str] =
-    &["wind", "wind_dir", "turbulence", "buoyancy", "protocol", "plant", "model", "failure_penalty", "envelope_m"];
+const BLIMP_ONLY: &[&str] = &[
+    "wind",
+    "wind_dir",
+    "turbulence",
+    "buoyancy",
+    "protocol",
+    "plant",
+    "model",
+    "failure_penalty",
+    "envelope_m",
+    "observe_previous_command",
+];
 
 impl Spec {
     /// Reads `kwargs` (None values mean the default) for `task`.
@@ -330,6 +345,7 @@ impl Spec {
                 "episode_steps does not apply to the turtle test (100 goals of 2000 steps each)".to_string(),
             ));
         }
+        let observe_previous_command = boolean(kw, "observe_previous_command", false)?;
         let log_path = path(kw, "log_path")?;
         Ok(Spec {
             task,
@@ -349,6 +365,7 @@ impl Spec {
             envelope_m,
             episode_steps,
             turtle_test,
+            observe_previous_command,
             log_path,
         })
     }
@@ -365,7 +382,10 @@ impl Spec {
         };
         let base_only = matches!(self.controller, ControllerKind::Hinf | ControllerKind::Pid);
         let const_q = matches!(self.q, QDistribution::Const(_)) || self.q_mode == QMode::PerEpisode;
-        if !(flyable && base_only && const_q) {
+        // `fly` shows one-step-old u and q only to a policy trained so; its
+        // base-controller flight shows the coming step's, so a log observing
+        // the previous command is not the one `fly` would write.
+        if !(flyable && base_only && const_q) || self.observe_previous_command {
             return None;
         }
         Some(self.base_fly_options(seed, q))
@@ -436,6 +456,7 @@ impl Spec {
             "envelope_m": self.envelope_m,
             "episode_steps": self.episode_steps,
             "episode": if self.turtle_test { "test" } else { "train" },
+            "observe_previous_command": self.observe_previous_command,
         })
     }
 }

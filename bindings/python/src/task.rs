@@ -131,7 +131,9 @@ impl TaskEnv {
                     ..Default::default()
                 };
                 let blimp = Blimp::new(model, &physics).map_err(|e| config_error(crate::errors::chain(&e)))?;
-                Inner::Blimp(Box::new(blimp_nav_env(cfg, blimp, base, spec.q, spec.q_mode)?))
+                let mut env = blimp_nav_env(cfg, blimp, base, spec.q, spec.q_mode)?;
+                env.set_observe_previous_command(spec.observe_previous_command);
+                Inner::Blimp(Box::new(env))
             }
             Task::Turtle => Inner::Turtle(Box::new(turtle_env(spec.turtle_config(), base, spec.q, spec.q_mode)?)),
         };

@@ -20,7 +20,10 @@ raises :class:`blimpsim.SimulationError` with MuJoCo's message::
 :class:`blimpsim.Policy` acts as a trained agent (``models/policies/*``, a
 ``train --out`` folder) through the core's plain-Rust forward pass, without
 libtorch: ``a = policy.act(obs)`` is the residual action ``fly --policy``
-takes (call ``policy.reset()`` at each new episode).
+takes (call ``policy.reset()`` at each new episode). An agent trained with
+``observe_previous_command`` (the ``original`` and default presets) needs
+its env made with ``observe_previous_command=policy.observes_previous_command``;
+``policy.check_env(env)`` raises :class:`blimpsim.ConfigError` otherwise.
 """
 
 import gymnasium as _gym

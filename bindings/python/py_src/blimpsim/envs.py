@@ -139,6 +139,11 @@ class _BlimpsimEnv(gym.Env[np.ndarray, np.ndarray]):
         self._renderer = None
 
     @property
+    def observe_previous_command(self) -> bool:
+        """True when the observation shows the u and q of the step just taken."""
+        return bool(self._kwargs.get("observe_previous_command") or False)
+
+    @property
     def episode_seed(self) -> int:
         """The seed of the current episode (as ``blimpsim fly --seed``)."""
         return self._core.seed
@@ -168,8 +173,17 @@ class BlimpCoilEnv(_BlimpsimEnv):
         turbulence: Dryden turbulence around the mean wind.
         buoyancy: lift as a fraction of nominal, in (0, 2].
         plant: "physical" (the bundled model), "gazebo", or an MJCF path.
+        observe_previous_command: show in the observation after step t the
+            base command u and q that step t was mixed with (one step old,
+            the authors' observation, which the ``original`` and default
+            training presets use) instead of those of the coming step. Named
+            as the trainer's config key; the CLI has no flag because ``fly``
+            reads it from the policy: make the env with
+            ``observe_previous_command=policy.observes_previous_command``
+            (:meth:`blimpsim.Policy.check_env` catches a mismatch).
         log_path: write each episode as the MCAP log ``fly --log`` writes
-            (episode k > 0 to ``stem-k.mcap``, or put ``{episode}`` in the path).
+            (episode k > 0 to ``stem-k.mcap``, or put ``{episode}`` in the path;
+            with observe_previous_command the log is not one ``fly`` re-flies).
         render_mode: None or "rgb_array" (OSMesa, no display needed).
     """
 
@@ -187,6 +201,7 @@ class BlimpCoilEnv(_BlimpsimEnv):
         buoyancy: float = 1.0,
         protocol: str = "paper",
         plant: str | os.PathLike[str] = "physical",
+        observe_previous_command: bool = False,
         log_path: str | os.PathLike[str] | None = None,
         render_mode: str | None = None,
         width: int = 640,
@@ -210,6 +225,8 @@ class BlimpWaypointsEnv(_BlimpsimEnv):
         failure_penalty: reward added on a failing step (<= 0).
         envelope_m: the episode fails farther than this from the waypoint.
         episode_steps: truncation length in control steps.
+        observe_previous_command: as :class:`BlimpCoilEnv`; the ``original``
+            and default presets of ``blimpsim train`` train with it on.
         protocol: default "strict" here (calm air, full thrust, as ``train``).
     """
 
@@ -231,6 +248,7 @@ class BlimpWaypointsEnv(_BlimpsimEnv):
         failure_penalty: float = -100.0,
         envelope_m: float = 173.2,
         episode_steps: int = 2400,
+        observe_previous_command: bool = False,
         log_path: str | os.PathLike[str] | None = None,
         render_mode: str | None = None,
         width: int = 640,
@@ -315,6 +333,8 @@ class BlimpVectorEnv(VectorEnv):
         if kwargs.get("log_path") is not None:
             raise ValueError("log_path is for single environments (gymnasium.make); the vector env writes no logs")
         self._core = _core.VecEnv(task, kwargs, int(num_envs), int(threads))
+        # Checked by the core (a bool, blimp only).
+        self._observe_previous_command = bool(kwargs.get("observe_previous_command") or False)
         self.num_envs = int(num_envs)
         self.single_observation_space = _box(self._core.observation_bounds())
         self.single_action_space = _box(self._core.action_bounds())
@@ -323,6 +343,11 @@ class BlimpVectorEnv(VectorEnv):
         self.render_mode = None
         self.spec = None
         self._np_random = None
+
+    @property
+    def observe_previous_command(self) -> bool:
+        """True when the observations show the u and q of the step just taken."""
+        return self._observe_previous_command
 
     @property
     def threads(self) -> int:
@@ -357,7 +382,14 @@ class BlimpVectorEnv(VectorEnv):
 
 
 def make_vec(id: str, num_envs: int = 1, threads: int = 0, **kwargs: Any) -> BlimpVectorEnv:
-    """The native vector env of a registered id (``gymnasium.make_vec`` gives the same)."""
+    """The native vector env of a registered id (``gymnasium.make_vec`` gives the same).
+
+    ``kwargs`` are the single env's, e.g. ``observe_previous_command=True``
+    (blimp envs) to show each env's u and q of the step just taken, as a
+    policy trained with the ``original`` or default preset expects
+    (``observe_previous_command=policy.observes_previous_command``; the CLI
+    has no such flag, ``fly`` reads it from the policy).
+    """
     return BlimpVectorEnv(id, num_envs=num_envs, threads=threads, **kwargs)
 
 
