@@ -13,7 +13,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import blimpsim
-from conftest import ROOT, run_cli
+from conftest import ROOT, fly_json, run_cli
 
 POLICIES = ROOT / "models" / "policies"
 BLIMP_IDS = ["blimpsim/BlimpCoil-v0", "blimpsim/BlimpWaypoints-v0"]
@@ -191,3 +191,28 @@ def test_policy_says_what_it_observes_and_check_env_catches_a_mismatch(tmp_path)
         plain.check_env(gym.make("blimpsim/Turtle-v0"))
     with pytest.raises(TypeError, match="env must be a blimpsim environment, got int"):
         plain.check_env(3)
+
+
+def test_a_previous_command_agent_flies_from_python_as_fly_flies_it(cli, tmp_path):
+    # fly switches its env to one-step-old u and q from the policy itself;
+    # the Python env made as the docs say must give the same flight.
+    folder = tmp_path / "agent"
+    folder.mkdir()
+    previous_command_policy(folder)
+    policy = blimpsim.Policy(folder)
+    env = gym.make(
+        "blimpsim/BlimpCoil-v0", controller="hinf", q=0.5, observe_previous_command=policy.observes_previous_command
+    )
+    policy.check_env(env)
+    obs, _ = env.reset(seed=0)
+    policy.reset()
+    done = False
+    while not done:
+        obs, _, terminated, truncated, info = env.step(policy.act(obs))
+        done = terminated or truncated
+    rep = fly_json(cli, "--policy", str(folder), "--controller", "hinf-ppo", "--q", "0.5", "--seed", "0")
+    for key in ("T_steps", "L_m", "E", "hits", "success", "sim_time_s"):
+        assert info[key] == rep[key], key
+    # And it is not the flight of the same network shown the coming step's.
+    plain = fly_json(cli, "--seed", "0")
+    assert (plain["T_steps"], plain["L_m"], plain["E"]) != (rep["T_steps"], rep["L_m"], rep["E"])
