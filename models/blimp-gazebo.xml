@@ -130,6 +130,18 @@
     <numeric name="dryden_min_airspeed_mps" data="1.0"/>
     <numeric name="dryden_altitude_range_m" data="3.048 304.8"/>
     <numeric name="dryden_sample_s" data="0.05"/>
+    <!-- Identified (gv 10 item 2: unknown): the loop's delay from a command
+         to the actuators, 37 physics steps. After every waypoint hit of the
+         two logged flights the course rate of the measured point dips (the
+         fin swings out) and then turns; the latency that puts that dip's
+         minimum and its half-depth onset at the logged rows after the hit
+         (mean over the hits, H-infinity and PID, seeds 0-2) is 0.247 s
+         (sum of squared row errors 21.7 / 0.98 / 0.18 / 0.10 / 0.23 / 1.17
+         at 0 / 0.2 / 0.233 / 0.247 / 0.267 / 0.3 s). It stands for the
+         whole loop: LibrePilot's relay of the pose (a fifth of the logged
+         rows repeat the previous position) and of the actuator command;
+         docs/physics.md. -->
+    <numeric name="actuator_latency_s" data="0.24666666666666667"/>
   </custom>
 
   <worldbody>
@@ -153,6 +165,14 @@
       <site name="cb" pos="0 0 0"/>
       <!-- The buoyancy plugin reads the model pose, i.e. base_link (the gondola). -->
       <site name="base_link" pos="1.0 0 -1.15"/>
+      <!-- Where the vehicle measures its position, the point the controllers
+           and the logs see: the top fixed fin's link origin, base (-2.50, 0,
+           1.98). The test's position reaches the RL env as LibrePilot's pose
+           (machine_0/pose), which the flight controller takes unfiltered from
+           the HITL state; the authors' HITL launch (blimp_only_gcshitl.launch)
+           feeds that from the odometry sensor "tail" on top_rud_part1_link
+           (description_sensor.xacro; topic tail/position). Not in gv. -->
+      <site name="position_sensor" pos="-1.5 0 0.83"/>
       <!-- Radial hull lift points at their original stations (gv 5.1). -->
       <site name="hull_lift_front" pos="2.0 0 0"/>
       <site name="hull_lift_aft" pos="-0.3 0 0"/>

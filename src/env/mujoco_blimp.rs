@@ -11,8 +11,18 @@ fn to_dynamics_error(e: PhysicsError) -> DynamicsError {
 }
 
 impl BlimpDynamics for Blimp {
+    /// The task's positions are the vehicle's measured ones: a model with
+    /// a `position_sensor` site starts with that point (level, heading
+    /// `yaw_rad`) at `position_m`, and reports it.
     fn reset(&mut self, position_m: [f64; 3], yaw_rad: f64, seed: u64) -> Result<(), DynamicsError> {
-        Blimp::reset(self, position_m, yaw_rad, seed).map_err(to_dynamics_error)
+        let centre = match self.position_sensor_offset_m() {
+            None => position_m,
+            Some(r) => {
+                let (c, s) = (yaw_rad.cos(), yaw_rad.sin());
+                [position_m[0] - (c * r[0] - s * r[1]), position_m[1] - (s * r[0] + c * r[1]), position_m[2] - r[2]]
+            }
+        };
+        Blimp::reset(self, centre, yaw_rad, seed).map_err(to_dynamics_error)
     }
 
     fn set_buoyancy(&mut self, b: f64, rule: crate::physics::BuoyancyRule) -> Result<(), DynamicsError> {
@@ -40,12 +50,12 @@ impl BlimpDynamics for Blimp {
         let s = Blimp::state(self);
         DynamicsState {
             time_s: s.time_s,
-            position_m: s.position_m,
+            position_m: s.sensor_position_m,
             quat_wxyz: s.quat_wxyz,
             roll_rad: s.roll_rad,
             pitch_rad: s.pitch_rad,
             yaw_rad: s.yaw_rad,
-            velocity_world_mps: s.velocity_world_mps,
+            velocity_world_mps: s.sensor_velocity_world_mps,
             angular_velocity_body_rad_s: s.angular_velocity_body_rad_s,
             servo_angles: Some(crate::env::api::ServoAngles {
                 flap_angles_rad: s.flap_angles_rad,

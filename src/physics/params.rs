@@ -32,6 +32,10 @@ pub struct BlimpParams {
     /// The turbulence's W20 when the wind form fixes it (the normwind
     /// plugin's 1 m/s); None: from the mean wind.
     pub fixed_turbulence_w20_mps: Option<f64>,
+    /// Time from a command to the actuators taking it up (numeric
+    /// `actuator_latency_s`, optional, default 0), s: a whole number of
+    /// physics steps.
+    pub actuator_latency_s: f64,
 }
 
 /// Buoyancy coefficients of the selected form.
@@ -117,6 +121,9 @@ pub struct PartIds {
     /// Where the dynamicvolume plugin reads the altitude (site 'base_link';
     /// gazebo buoyancy only).
     pub base_link_site: Option<usize>,
+    /// Where the vehicle's navigation measures its position (site
+    /// 'position_sensor' on the hull, optional; none: the envelope centre).
+    pub position_sensor_site: Option<usize>,
 }
 
 /// One finliftdrag instance: its site (origin = where the plugin takes the
@@ -170,6 +177,24 @@ fn positive(model: &Model, name: &str) -> Result<f64, PhysicsError> {
     let v = scalar(model, name)?;
     if v <= 0.0 {
         return Err(PhysicsError::InvalidModel(format!("numeric '{name}' must be > 0, is {v}")));
+    }
+    Ok(v)
+}
+
+/// The optional `actuator_latency_s`: >= 0, at most 2 s, a whole number of
+/// the model's physics steps (the command is taken up at a step).
+fn actuator_latency_s(model: &Model) -> Result<f64, PhysicsError> {
+    let name = "actuator_latency_s";
+    if model.numeric(name).is_err() {
+        return Ok(0.0);
+    }
+    let v = scalar(model, name)?;
+    let steps = v / model.timestep_s();
+    if !(0.0..=2.0).contains(&v) || (steps - steps.round()).abs() > 1e-6 {
+        return Err(PhysicsError::InvalidModel(format!(
+            "numeric '{name}' must be in [0, 2] s and a whole number of physics steps ({} s), is {v}",
+            model.timestep_s()
+        )));
     }
     Ok(v)
 }
@@ -330,6 +355,7 @@ impl BlimpParams {
             dryden_altitude_range_m: [range[0], range[1]],
             dryden_sample_s: positive(model, "dryden_sample_s")?,
             fixed_turbulence_w20_mps,
+            actuator_latency_s: actuator_latency_s(model)?,
         })
     }
 }
@@ -460,6 +486,7 @@ impl PartIds {
             servo_joints,
             liftdrag: Vec::new(),
             base_link_site: None,
+            position_sensor_site: None,
         };
         let on = |s: usize, b: usize, what: &str| {
             if model.site_body(s) != b {
@@ -500,6 +527,10 @@ impl PartIds {
             let s = site("base_link")?;
             on(s, hull_body, "base_link")?;
             ids.base_link_site = Some(s);
+        }
+        if let Ok(s) = id(model, ObjType::Site, "position_sensor") {
+            on(s, hull_body, "position_sensor")?;
+            ids.position_sensor_site = Some(s);
         }
         if model.site_pos(ids.cb_site).iter().any(|x| x.abs() > 1e-9) {
             return Err(PhysicsError::InvalidModel(

@@ -73,6 +73,9 @@ pub struct Renderer {
     joints: Joints,
     qpos0: Vec<f64>,
     fovy_deg: f64,
+    /// The model's `position_sensor` site in the root body's frame: a log
+    /// records that point, the body origin sits this far from it.
+    sensor_offset_m: [f64; 3],
 }
 
 const FLAP_JOINTS: [&str; 4] = ["rudder_top", "rudder_bottom", "elevator_left", "elevator_right"];
@@ -112,6 +115,7 @@ impl Renderer {
         let stick = model.try_id(ObjType::Joint, "stick").map(|j| model.jnt_qposadr(j));
         let fovy_deg = model.fovy_deg();
         let qpos0 = model.qpos0();
+        let sensor_offset_m = model.try_id(ObjType::Site, "position_sensor").map_or([0.0; 3], |s| model.site_pos(s));
         let mut off = Offscreen::new(Arc::clone(&model), width, height, quality.max_geoms)?;
         off.set_flags(SceneFlags {
             shadows: quality.shadows,
@@ -121,7 +125,7 @@ impl Renderer {
             fog: true,
             cull_faces: true,
         });
-        Ok(Renderer { off, joints: Joints { root, flaps, stick }, qpos0, fovy_deg })
+        Ok(Renderer { off, joints: Joints { root, flaps, stick }, qpos0, fovy_deg, sensor_offset_m })
     }
 
     pub fn width(&self) -> u32 {
@@ -148,7 +152,9 @@ impl Renderer {
     pub fn draw(&mut self, frame: &FrameState, cam: &FreeCamera, overlay: bool) -> Result<(&[u8], usize), RenderError> {
         let mut qpos = self.qpos0.clone();
         let r = self.joints.root;
-        qpos[r..r + 3].copy_from_slice(&frame.position_m);
+        let d = crate::physics::frames::BodyToWorld::from_quat_wxyz(frame.quat_wxyz).to_world(self.sensor_offset_m);
+        let p = frame.position_m;
+        qpos[r..r + 3].copy_from_slice(&[p[0] - d[0], p[1] - d[1], p[2] - d[2]]);
         qpos[r + 3..r + 7].copy_from_slice(&frame.quat_wxyz);
         for (adr, angle) in self.joints.flaps.iter().zip(frame.servo_angles.flap_angles_rad) {
             if let Some(a) = adr {

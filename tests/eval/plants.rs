@@ -94,7 +94,8 @@ fn the_plant_round_trips_through_the_log() {
 }
 
 /// What `identify --plant gazebo` meets today (README, "Two plants"):
-/// the speeds, T, the steep descent and the PID's elevator-only descent.
+/// the speeds, T, H-infinity's descents and the PID's climb through the
+/// bands around the waypoint (measured at the fin, as the authors did).
 #[test]
 fn gazebo_identification_meets_what_the_readme_reports() {
     let r = blimpsim::eval::identify::identify(
@@ -110,7 +111,9 @@ fn gazebo_identification_meets_what_the_readme_reports() {
         ("hinf", "T (steps from the 5th hit)"),
         ("hinf", "climb rate at altitude error [-inf, -12) m, m/s"),
         ("hinf", "climb rate at altitude error [-12, -4) m, m/s"),
-        ("pid", "climb rate at altitude error [-inf, -12) m, m/s"),
+        ("pid", "mean ground speed, m/s"),
+        ("pid", "climb rate at altitude error [-4, -1) m, m/s"),
+        ("pid", "climb rate at altitude error [-1, 1) m, m/s"),
         ("pid", "climb rate at altitude error [4, inf) m, m/s"),
     ] {
         assert!(met(ctrl, fig), "{ctrl}: {fig} not met\n{r}");

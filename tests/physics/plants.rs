@@ -128,3 +128,106 @@ fn a_misspelt_plant_is_an_error() {
     let e = "gazeboo".parse::<PlantSpec>().unwrap_err();
     assert!(e.contains("unknown plant 'gazeboo'"), "{e}");
 }
+
+/// The gazebo vehicle measures its position at the top fixed fin's link
+/// origin (the authors' odometry sensor "tail"), base (-2.50, 0, 1.98), i.e.
+/// hull (-1.50, 0, 0.83) from the hull link at base (-1.00, 0, 1.15). The
+/// task starts that point where it is told, level, and reports it; the
+/// physical plant has no such sensor and reports its envelope centre.
+#[test]
+fn gazebo_position_is_measured_at_the_top_fin() {
+    use blimpsim::env::blimp::BlimpDynamics;
+    let mut g = blimp(PlantSpec::Gazebo, 1.0, BuoyancyRule::AuthorsTest);
+    let r = g.position_sensor_offset_m().expect("gazebo has a position sensor");
+    let hand = [-2.50 - -1.00, 0.0, 1.98 - 1.15];
+    assert!(r.iter().zip(hand).all(|(a, b)| (a - b).abs() < 1e-12), "{r:?}");
+    // Heading north (yaw 90 deg): the fin is 1.5 m south of the centre and
+    // 0.83 m above it, so the centre starts 1.5 m north and 0.83 m below.
+    let p = [10.0, -20.0, 100.0];
+    BlimpDynamics::reset(&mut g, p, std::f64::consts::FRAC_PI_2, 0).unwrap();
+    let centre = g.state().position_m;
+    for (c, want) in centre.iter().zip([10.0, -18.5, 99.17]) {
+        assert!((c - want).abs() < 1e-9, "centre {centre:?}");
+    }
+    let s = BlimpDynamics::state(&g);
+    assert!(s.position_m.iter().zip(p).all(|(a, b)| (a - b).abs() < 1e-9), "{:?}", s.position_m);
+    // Turning (full rudder and thrust for 20 s), the reported velocity is
+    // the fin's: the reported position's displacement over one physics step.
+    for _ in 0..200 {
+        BlimpDynamics::step_control(&mut g, [1.0, 0.0, -1.0, 0.6], 0.1).unwrap();
+    }
+    let (a, dt) = (BlimpDynamics::state(&g), g.timestep_s());
+    assert!(g.state().angular_velocity_body_rad_s[2] > 0.1, "not turning");
+    BlimpDynamics::step_control(&mut g, [1.0, 0.0, -1.0, 0.6], dt).unwrap();
+    let b = BlimpDynamics::state(&g);
+    let centre_v = g.state().velocity_world_mps;
+    let mut off = 0.0_f64;
+    for k in 0..3 {
+        let fd = (b.position_m[k] - a.position_m[k]) / dt;
+        assert!((fd - b.velocity_world_mps[k]).abs() < 5e-3, "axis {k}: {fd} vs {}", b.velocity_world_mps[k]);
+        off = off.max((b.velocity_world_mps[k] - centre_v[k]).abs());
+    }
+    // r x 1.5 m at the yaw rate: the fin's velocity is not the centre's.
+    assert!(off > 0.1, "fin and centre velocities differ by {off} m/s only");
+    let mut p = blimp(PlantSpec::Physical, 1.0, BuoyancyRule::LiftRatio);
+    assert!(p.position_sensor_offset_m().is_none());
+    BlimpDynamics::reset(&mut p, [1.0, 2.0, 50.0], 0.3, 0).unwrap();
+    assert_eq!(BlimpDynamics::state(&p).position_m, p.state().position_m);
+}
+
+/// The gazebo model with an actuator latency of `latency_s` (numeric
+/// `actuator_latency_s`), or the model file's own.
+fn gazebo_with_latency(latency_s: Option<f64>) -> Blimp {
+    let xml = std::fs::read_to_string(PlantSpec::Gazebo.model_path()).unwrap();
+    let xml = match latency_s {
+        None => xml,
+        Some(l) => {
+            let xml = regex_free_remove(&xml, "<numeric name=\"actuator_latency_s\"");
+            xml.replacen("</custom>", &format!("  <numeric name=\"actuator_latency_s\" data=\"{l}\"/>\n  </custom>"), 1)
+        }
+    };
+    let model = Arc::new(Model::from_xml_str(&xml, "blimp-gazebo-latency").unwrap());
+    Blimp::new(model, &BlimpConfig { buoyancy_rule: BuoyancyRule::AuthorsTest, ..Default::default() }).unwrap()
+}
+
+/// Drops the line holding `needle` (the model's own latency, if any).
+fn regex_free_remove(xml: &str, needle: &str) -> String {
+    xml.lines().filter(|l| !l.contains(needle)).map(|l| format!("{l}\n")).collect()
+}
+
+/// An actuator latency delays the command by whole physics steps: the
+/// elevator flaps (kinematic servos, 2 rad/s slew toward 45 deg x eta) under
+/// a step to eta = 1 held 0.5 s move for 0.5 - L s, i.e. 2 (0.5 - L) rad,
+/// and not at all until L has passed; without latency they reach 45 deg.
+#[test]
+fn actuator_latency_delays_the_command_by_whole_steps() {
+    let flap = |b: &Blimp| b.state().flap_angles_rad[2].abs();
+    let mut none = gazebo_with_latency(Some(0.0));
+    none.step_control([0.0, 1.0, 0.0, 0.0], 0.5).unwrap();
+    // Within a physics step a kinematic joint still moves by the step's
+    // own forces (the flap's weight behind its hinge): a few microradians.
+    assert!((flap(&none) - 45f64.to_radians()).abs() < 1e-5, "{}", flap(&none));
+    let mut late = gazebo_with_latency(Some(0.2));
+    late.step_control([0.0, 1.0, 0.0, 0.0], 0.1).unwrap();
+    assert!(flap(&late) < 1e-5, "{}", flap(&late));
+    assert_eq!(late.applied_command(), [0.0; 4]);
+    late.step_control([0.0, 1.0, 0.0, 0.0], 0.4).unwrap();
+    assert!((flap(&late) - 2.0 * 0.3).abs() < 1e-5, "{}", flap(&late));
+    assert_eq!(late.applied_command(), [0.0, 1.0, 0.0, 0.0]);
+    // A command issued at t is taken up at t + L even when the next one
+    // comes first: 0.1 s pulses through a 0.2 s latency arrive in order.
+    let mut pulses = gazebo_with_latency(Some(0.2));
+    for eta in [1.0, -1.0, 0.0] {
+        pulses.step_control([0.0, eta, 0.0, 0.0], 0.1).unwrap();
+    }
+    assert_eq!(pulses.applied_command(), [0.0, 1.0, 0.0, 0.0]);
+    pulses.step_control([0.0, 0.0, 0.0, 0.0], 0.1).unwrap();
+    assert_eq!(pulses.applied_command(), [0.0, -1.0, 0.0, 0.0]);
+    // Not a whole number of 1/150 s steps: refused, naming the numeric.
+    let xml = std::fs::read_to_string(PlantSpec::Gazebo.model_path()).unwrap();
+    let xml = regex_free_remove(&xml, "<numeric name=\"actuator_latency_s\"");
+    let bad = xml.replacen("</custom>", "  <numeric name=\"actuator_latency_s\" data=\"0.01\"/>\n  </custom>", 1);
+    let model = Arc::new(Model::from_xml_str(&bad, "bad-latency").unwrap());
+    let e = Blimp::new(model, &BlimpConfig::default()).unwrap_err().to_string();
+    assert!(e.contains("actuator_latency_s"), "{e}");
+}

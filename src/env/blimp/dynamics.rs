@@ -8,6 +8,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct DynamicsState {
     pub time_s: f64,
+    /// Where the vehicle's navigation measures it (the MuJoCo blimp: its
+    /// model's `position_sensor` site, else the envelope centre), m; the
+    /// velocity below is that point's.
     pub position_m: [f64; 3],
     pub quat_wxyz: [f64; 4],
     pub roll_rad: f64,

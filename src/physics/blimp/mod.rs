@@ -36,6 +36,7 @@ use super::terms::{MotorForm, ServoForm};
 use super::{BlimpConfig, BuoyancyRule, PhysicsError, WindConfig};
 use crate::mujoco::{Data, Model};
 use serde::Serialize;
+use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -50,6 +51,11 @@ pub struct BlimpState {
     pub time_s: f64,
     /// Envelope centre (= centre of buoyancy), m.
     pub position_m: [f64; 3],
+    /// Where the vehicle's navigation measures its position (the model's
+    /// `position_sensor` site; without one, the envelope centre), m.
+    pub sensor_position_m: [f64; 3],
+    /// The velocity of that point, m/s.
+    pub sensor_velocity_world_mps: [f64; 3],
     /// Body -> world rotation, w x y z.
     pub quat_wxyz: [f64; 4],
     /// Z-Y-X Tait-Bryan angles: roll right-hand about the body x axis
@@ -93,6 +99,11 @@ pub struct Blimp {
     buoyancy_rule: BuoyancyRule,
     wind: WindConfig,
     command: [f64; 4],
+    /// The command the actuators act on: `command` once the model's
+    /// actuator latency has passed; the commands still on their way, with
+    /// the physics step at which each arrives.
+    applied_command: [f64; 4],
+    in_flight: VecDeque<(u64, [f64; 4])>,
     actuators: ActuatorState,
     dryden: Dryden,
     /// Unit-variance gust samples bracketing the current time: (t0, n0), (t1, n1).
@@ -192,6 +203,8 @@ impl Blimp {
             buoyancy_rule: config.buoyancy_rule,
             wind: config.wind.clone(),
             command: [0.0; 4],
+            applied_command: [0.0; 4],
+            in_flight: VecDeque::new(),
             actuators,
             dryden,
             gust_samples: [(0.0, [0.0; 3]); 2],
@@ -243,6 +256,8 @@ impl Blimp {
         self.data.reset();
         self.diverged = None;
         self.command = command;
+        self.applied_command = command;
+        self.in_flight.clear();
         self.actuators = ActuatorState::settled(&self.params.actuators, command);
         {
             let qpos = self.data.qpos_mut();
@@ -289,7 +304,9 @@ impl Blimp {
     /// Holds the 4 commands [rudder zeta, elevator eta, servo epsilon,
     /// thrust delta] (each clamped to [-1, 1]; NaN/inf is an error) for
     /// `duration_s` of physics steps; `duration_s` must be a whole number
-    /// of physics steps (0.1 s at 10 Hz is).
+    /// of physics steps (0.1 s at 10 Hz is). With the model's
+    /// `actuator_latency_s` the actuators take each command up that much
+    /// later, at a physics step (the previous commands act until then).
     pub fn step_control(&mut self, command: [f64; 4], duration_s: f64) -> Result<(), PhysicsError> {
         let command = clamp_command(command)?;
         let dt = self.model.timestep_s();
@@ -298,8 +315,27 @@ impl Blimp {
             return Err(PhysicsError::InvalidDuration { duration_s, dt_s: dt });
         }
         self.command = command;
-        let targets = self.params.actuators.targets(command);
-        for _ in 0..n as u64 {
+        let lag_steps = (self.params.actuator_latency_s / dt).round() as u64;
+        if lag_steps == 0 {
+            self.applied_command = command;
+            let targets = self.params.actuators.targets(command);
+            for _ in 0..n as u64 {
+                self.physics_step(&targets)?;
+            }
+            return Ok(());
+        }
+        let now = (self.data.time_s() / dt).round() as u64;
+        self.in_flight.push_back((now + lag_steps, command));
+        let mut targets = self.params.actuators.targets(self.applied_command);
+        for k in 0..n as u64 {
+            while let Some(&(at, c)) = self.in_flight.front() {
+                if at > now + k {
+                    break;
+                }
+                self.applied_command = c;
+                targets = self.params.actuators.targets(c);
+                self.in_flight.pop_front();
+            }
             self.physics_step(&targets)?;
         }
         Ok(())
@@ -372,6 +408,12 @@ impl Blimp {
         for &dof in &self.ids.servo_dof {
             qvel[dof] = 0.0;
         }
+    }
+
+    /// The command the actuators act on now (the held one once the model's
+    /// actuator latency has passed).
+    pub fn applied_command(&self) -> [f64; 4] {
+        self.applied_command
     }
 
     /// Targets of a command (for callers driving `physics_step` directly).

@@ -4,7 +4,7 @@
 use super::{euler_zyx, norm3, Blimp, BlimpState};
 use crate::mujoco::{Data, Model};
 use crate::physics::actuators::ActuatorState;
-use crate::physics::added_mass::{sub, AddedMassTerms};
+use crate::physics::added_mass::{cross, sub, AddedMassTerms};
 use crate::physics::frames::BodyToWorld;
 use crate::physics::gazebo;
 use crate::physics::lamb::AddedMass;
@@ -22,9 +22,19 @@ impl Blimp {
         let air = rot.to_body(sub(v, self.wind_world));
         let (roll, pitch, yaw) = euler_zyx(q);
         let sq = &self.ids.servo_qpos;
+        let w = [qvel[3], qvel[4], qvel[5]];
+        let (sensor_position_m, sensor_velocity_world_mps) = match self.position_sensor_offset_m() {
+            None => ([qpos[0], qpos[1], qpos[2]], v),
+            Some(r) => {
+                let (p, dv) = (rot.to_world(r), rot.to_world(cross(w, r)));
+                ([qpos[0] + p[0], qpos[1] + p[1], qpos[2] + p[2]], [v[0] + dv[0], v[1] + dv[1], v[2] + dv[2]])
+            }
+        };
         BlimpState {
             time_s: self.data.time_s(),
             position_m: [qpos[0], qpos[1], qpos[2]],
+            sensor_position_m,
+            sensor_velocity_world_mps,
             quat_wxyz: q,
             roll_rad: roll,
             pitch_rad: pitch,
@@ -38,6 +48,12 @@ impl Blimp {
             thrusts_n: self.thrusts_n,
             command: self.command,
         }
+    }
+
+    /// The model's `position_sensor` site in the hull frame (from the
+    /// envelope centre, body axes), m; `None` without one.
+    pub fn position_sensor_offset_m(&self) -> Option<[f64; 3]> {
+        self.ids.position_sensor_site.map(|s| self.model.site_pos(s))
     }
 
     pub fn model(&self) -> &Arc<Model> {
