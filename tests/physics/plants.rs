@@ -162,10 +162,10 @@ fn gazebo_position_is_measured_at_the_top_fin() {
     let b = BlimpDynamics::state(&g);
     let centre_v = g.state().velocity_world_mps;
     let mut off = 0.0_f64;
-    for k in 0..3 {
+    for (k, c) in centre_v.iter().enumerate() {
         let fd = (b.position_m[k] - a.position_m[k]) / dt;
         assert!((fd - b.velocity_world_mps[k]).abs() < 5e-3, "axis {k}: {fd} vs {}", b.velocity_world_mps[k]);
-        off = off.max((b.velocity_world_mps[k] - centre_v[k]).abs());
+        off = off.max((b.velocity_world_mps[k] - c).abs());
     }
     // r x 1.5 m at the yaw rate: the fin's velocity is not the centre's.
     assert!(off > 0.1, "fin and centre velocities differ by {off} m/s only");
