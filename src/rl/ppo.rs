@@ -361,8 +361,8 @@ impl Ppo {
             })
             .collect();
         // The plain-Rust critic steps work on copies of the parameters and
-        // Adam's moments, written back after every pass (what the advantage
-        // recomputation and the next epoch read).
+        // Adam's moments: the parameters written back after every pass (what
+        // the advantage recomputation reads), the moments after the last.
         let dense = (cfg.critic_update == CriticUpdate::Rust).then(|| {
             let adam = DenseAdam {
                 m: to_f32(&self.critic_opt.m),
@@ -397,9 +397,6 @@ impl Ppo {
                         c.loss.1 += 1;
                     }
                     c.net.load_values(&dense.params);
-                    c.opt.m.copy_(&Tensor::of_slice(&dense.adam.m));
-                    c.opt.v.copy_(&Tensor::of_slice(&dense.adam.v));
-                    c.opt.steps = dense.adam.steps;
                 }
                 None => critic_pass(c.net, c.opt, &c.data, order, &cfg, v_lr, &mut c.loss),
             },
@@ -416,6 +413,12 @@ impl Ppo {
                 }
             },
         );
+        // Only the checkpoint reads Adam's moments: written back once.
+        if let Some((dense, _)) = &critic.dense {
+            critic.opt.m.copy_(&Tensor::of_slice(&dense.adam.m));
+            critic.opt.v.copy_(&Tensor::of_slice(&dense.adam.v));
+            critic.opt.steps = dense.adam.steps;
+        }
         let (value, pi) = (critic.loss, actor.stats);
         self.refresh_acting_copies();
         let k = pi.steps.max(1) as f64;
