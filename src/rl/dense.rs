@@ -21,7 +21,13 @@ use super::adam::{ADAM_BETAS, ADAM_EPS, ADAM_FLUSH_EVERY};
 // acting share one tanh and one sigmoid.
 use crate::policy::net::{sigmoid, tanh};
 use crate::policy::NetShape;
-use nalgebra::{DMatrixView, DMatrixViewMut};
+use nalgebra::{DMatrixView, DMatrixViewMut, Dyn, MatrixView};
+
+/// nalgebra hands a product to `matrixmultiply` (which takes any strides,
+/// so a transposed operand is a view, not a copy) only when every
+/// dimension exceeds this (its `SMALL_DIM`); below, it takes dot products
+/// that misread strided views, so those operands are copied contiguous.
+const GEMM_MIN_DIM: usize = 6;
 
 /// What a forward pass keeps for its backward pass.
 #[derive(Default)]
@@ -77,9 +83,6 @@ fn affine(params: &[f32], w: usize, b: usize, k: usize, n: usize, x: &[f32], m: 
 /// lstm), all row-major; keeps what [`backward`] needs in `act`.
 pub fn forward(shape: &NetShape, params: &[f32], x: &[f32], h: &[f32], c: &[f32], act: &mut Activations) {
     let (ni, nh) = (shape.input, shape.lstm);
-    let m = x.len() / ni;
-    let off = offsets(shape);
-    act.rows = m;
     act.xh.clear();
     for (xr, hr) in x.chunks_exact(ni).zip(h.chunks_exact(nh)) {
         act.xh.extend_from_slice(xr);
@@ -87,6 +90,36 @@ pub fn forward(shape: &NetShape, params: &[f32], x: &[f32], h: &[f32], c: &[f32]
     }
     act.c_in.clear();
     act.c_in.extend_from_slice(c);
+    forward_gathered(shape, params, act);
+}
+
+/// The rows `idx` of an epoch's row-major inputs (obs, h, c) gathered
+/// straight into `act`'s [x, h] and cell-state blocks, then [`forward`].
+pub fn forward_rows(
+    shape: &NetShape,
+    params: &[f32],
+    (obs, h, c): (&[f32], &[f32], &[f32]),
+    idx: &[i64],
+    act: &mut Activations,
+) {
+    let (ni, nh) = (shape.input, shape.lstm);
+    act.xh.clear();
+    act.c_in.clear();
+    for &i in idx {
+        let i = i as usize;
+        act.xh.extend_from_slice(&obs[i * ni..(i + 1) * ni]);
+        act.xh.extend_from_slice(&h[i * nh..(i + 1) * nh]);
+        act.c_in.extend_from_slice(&c[i * nh..(i + 1) * nh]);
+    }
+    forward_gathered(shape, params, act);
+}
+
+/// [`forward`] on the inputs already in `act.xh` and `act.c_in`.
+fn forward_gathered(shape: &NetShape, params: &[f32], act: &mut Activations) {
+    let (ni, nh) = (shape.input, shape.lstm);
+    let m = act.c_in.len() / nh;
+    let off = offsets(shape);
+    act.rows = m;
     affine(params, off[0], off[1], ni + nh, 4 * nh, &act.xh, m, &mut act.gates);
     act.layers.resize_with(shape.hidden.len() + 1, Vec::new);
     act.tanh_c.resize(nh * m, 0.0);
@@ -133,8 +166,7 @@ pub fn forward(shape: &NetShape, params: &[f32], x: &[f32], h: &[f32], c: &[f32]
 }
 
 /// `dst` (cols x rows) = the transpose of `src` (rows x cols), both
-/// column-major. The GEMMs take contiguous operands only: nalgebra's path
-/// for small dimensions misreads strided views.
+/// column-major: the operands of the products below [`GEMM_MIN_DIM`].
 fn transpose_into(src: &[f32], rows: usize, cols: usize, dst: &mut Vec<f32>) {
     dst.resize(rows * cols, 0.0);
     for (j, col) in src.chunks_exact(rows).enumerate() {
@@ -157,11 +189,17 @@ fn affine_grads(
     m: usize,
     xt_buf: &mut Vec<f32>,
 ) {
-    transpose_into(x, k, m, xt_buf);
-    let xt = DMatrixView::from_slice(xt_buf, m, k);
     let dyv = DMatrixView::from_slice(dy, n, m);
     let mut dw = DMatrixViewMut::from_slice(&mut grad[w..w + k * n], n, k);
-    dw.gemm(1.0, &dyv, &xt, 0.0);
+    if n.min(k).min(m) >= GEMM_MIN_DIM {
+        // X^T as a view: row stride k, column stride 1.
+        let xt =
+            MatrixView::<f32, Dyn, Dyn, Dyn, Dyn>::from_slice_with_strides_generic(x, Dyn(m), Dyn(k), Dyn(k), Dyn(1));
+        dw.gemm(1.0, &dyv, &xt, 0.0);
+    } else {
+        transpose_into(x, k, m, xt_buf);
+        dw.gemm(1.0, &dyv, &DMatrixView::from_slice(xt_buf, m, k), 0.0);
+    }
     let db = &mut grad[b..b + n];
     db.fill(0.0);
     for col in dy.chunks_exact(n) {
@@ -172,8 +210,8 @@ fn affine_grads(
 }
 
 /// dX (k x m) = W dY: the gradient reaching a layer's input (W as a
-/// contiguous copy: nalgebra's `gemm_tr` takes dot products, not the GEMM
-/// kernel).
+/// strided view, or a contiguous copy below [`GEMM_MIN_DIM`]; nalgebra's
+/// `gemm_tr` takes dot products, not the GEMM kernel).
 #[allow(clippy::too_many_arguments)]
 fn input_grad(
     params: &[f32],
@@ -186,11 +224,22 @@ fn input_grad(
     w_buf: &mut Vec<f32>,
 ) {
     dx.resize(k * m, 0.0);
-    transpose_into(&params[w..w + k * n], n, k, w_buf);
-    let wv = DMatrixView::from_slice(w_buf, k, n);
     let dyv = DMatrixView::from_slice(dy, n, m);
     let mut dxv = DMatrixViewMut::from_slice(dx, k, m);
-    dxv.gemm(1.0, &wv, &dyv, 0.0);
+    if n.min(k).min(m) >= GEMM_MIN_DIM {
+        // W (k x n) as a view of its row-major storage: row stride n, column stride 1.
+        let wv = MatrixView::<f32, Dyn, Dyn, Dyn, Dyn>::from_slice_with_strides_generic(
+            &params[w..w + k * n],
+            Dyn(k),
+            Dyn(n),
+            Dyn(n),
+            Dyn(1),
+        );
+        dxv.gemm(1.0, &wv, &dyv, 0.0);
+    } else {
+        transpose_into(&params[w..w + k * n], n, k, w_buf);
+        dxv.gemm(1.0, &DMatrixView::from_slice(w_buf, k, n), &dyv, 0.0);
+    }
 }
 
 /// Scratch space of [`backward`], kept between minibatches.
@@ -250,14 +299,15 @@ pub fn backward(
         let (dgg, dgo) = rest.split_at_mut(nh);
         let rows = s * nh..(s + 1) * nh;
         let (tcs, dhs, cs) = (&act.tanh_c[rows.clone()], &dh[rows.clone()], &act.c_in[rows]);
-        for u in 0..nh {
-            let (i, f, gv, o) = (gi[u], gf[u], gg[u], go[u]);
-            let (tc, dhv) = (tcs[u], dhs[u]);
+        // Zipped, as the forward's cell loop, so it vectorises (the same arithmetic).
+        let gates = gi.iter().zip(gf).zip(gg).zip(go).zip(tcs).zip(dhs).zip(cs);
+        let out = di.iter_mut().zip(df.iter_mut()).zip(dgg.iter_mut()).zip(dgo.iter_mut());
+        for (((((((&i, &f), &gv), &o), &tc), &dhv), &cv), (((di, df), dgg), dgo)) in gates.zip(out) {
             let dc = dhv * o * (1.0 - tc * tc);
-            di[u] = dc * gv * i * (1.0 - i);
-            df[u] = dc * cs[u] * f * (1.0 - f);
-            dgg[u] = dc * i * (1.0 - gv * gv);
-            dgo[u] = dhv * tc * o * (1.0 - o);
+            *di = dc * gv * i * (1.0 - i);
+            *df = dc * cv * f * (1.0 - f);
+            *dgg = dc * i * (1.0 - gv * gv);
+            *dgo = dhv * tc * o * (1.0 - o);
         }
     }
     affine_grads(grad, off[0], off[1], ni + nh, 4 * nh, &act.xh, dg, m, &mut scratch.transposed);
@@ -329,7 +379,6 @@ pub struct DenseCritic {
     act: Activations,
     scratch: Scratch,
     grad: Vec<f32>,
-    rows: (Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>),
     d_out: Vec<f32>,
 }
 
@@ -345,38 +394,17 @@ pub struct CriticRows {
 impl DenseCritic {
     pub fn new(shape: NetShape, params: Vec<f32>, adam: DenseAdam) -> Self {
         let grad = vec![0.0; params.len()];
-        Self {
-            shape,
-            params,
-            adam,
-            act: Activations::default(),
-            scratch: Scratch::default(),
-            grad,
-            rows: Default::default(),
-            d_out: Vec::new(),
-        }
+        Self { shape, params, adam, act: Activations::default(), scratch: Scratch::default(), grad, d_out: Vec::new() }
     }
 
     /// One step on the rows `idx` of `data`; returns the minibatch's loss.
     pub fn step(&mut self, data: &CriticRows, idx: &[i64], lr: f64, max_norm: f64) -> f64 {
-        let (ni, nh) = (self.shape.input, self.shape.lstm);
-        let (x, h, c, ret) = &mut self.rows;
-        for v in [&mut *x, &mut *h, &mut *c, &mut *ret] {
-            v.clear();
-        }
-        for &i in idx {
-            let i = i as usize;
-            x.extend_from_slice(&data.obs[i * ni..(i + 1) * ni]);
-            h.extend_from_slice(&data.h[i * nh..(i + 1) * nh]);
-            c.extend_from_slice(&data.c[i * nh..(i + 1) * nh]);
-            ret.push(data.ret[i]);
-        }
-        forward(&self.shape, &self.params, x, h, c, &mut self.act);
+        forward_rows(&self.shape, &self.params, (&data.obs, &data.h, &data.c), idx, &mut self.act);
         let n = idx.len() as f32;
         self.d_out.clear();
         let mut loss = 0f64;
-        for (v, t) in self.act.output().iter().zip(ret.iter()) {
-            let e = v - t;
+        for (v, &i) in self.act.output().iter().zip(idx) {
+            let e = v - data.ret[i as usize];
             loss += f64::from(e * e);
             self.d_out.push(2.0 * e / n);
         }
