@@ -126,6 +126,14 @@ pub enum CriticUpdate {
     Rust,
 }
 
+/// How the actor's minibatch steps are computed (see [`PpoConfig::actor_update`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ActorUpdate {
+    Libtorch,
+    Rust,
+}
+
 /// Every hyperparameter of a training run. A preset gives them all
 /// ([`PpoConfig::preset`]: `original`, `paper`, `default`); a TOML file
 /// overrides any of them.
@@ -239,6 +247,11 @@ pub struct PpoConfig {
     /// step one pass over the parameters). The two round differently, so a
     /// run is reproduced by the same choice only.
     pub critic_update: CriticUpdate,
+    /// The actor's minibatch steps on "libtorch" (autograd and its Adam)
+    /// or in plain "rust" (`rl::dense::DenseActor`: the clipped objective's
+    /// gradient written out, the same Adam as the critic's). As
+    /// `critic_update`, the two round differently.
+    pub actor_update: ActorUpdate,
     // --- judging the run ---
     /// The learning-health rules (`[health]`, [`HealthRules`]): they warn,
     /// and stop a `--strict` run, but change no number of the training.
@@ -336,6 +349,7 @@ impl PpoConfig {
             env_threads: 0,
             update_threads: 2,
             critic_update: CriticUpdate::Libtorch,
+            actor_update: ActorUpdate::Libtorch,
             health: HealthRules::default(),
         }
     }
@@ -401,6 +415,8 @@ impl PpoConfig {
             // Compute, not the algorithm: the critic's steps in plain Rust,
             // 1.2x faster updates (docs/training.md).
             critic_update: CriticUpdate::Rust,
+            // The same for the actor's steps (docs/training.md).
+            actor_update: ActorUpdate::Rust,
             ..Self::original(env)
         }
     }
@@ -449,6 +465,7 @@ fn legacy_values() -> toml::Table {
     t.insert("reward_scale".into(), toml::Value::Float(1.0));
     t.insert("value_norm".into(), toml::Value::String("off".into()));
     t.insert("critic_update".into(), toml::Value::String("libtorch".into()));
+    t.insert("actor_update".into(), toml::Value::String("libtorch".into()));
     for (k, v) in [
         ("advantage", "gae"),
         ("value_target", "lambda_return"),

@@ -17,6 +17,7 @@
 //! Y = W^T X + b.
 
 use super::adam::{ADAM_BETAS, ADAM_EPS, ADAM_FLUSH_EVERY};
+use super::config::KlRule;
 // The activations the acting networks use (`policy::net`): training and
 // acting share one tanh and one sigmoid.
 use crate::policy::net::{sigmoid, tanh};
@@ -411,5 +412,163 @@ impl DenseCritic {
         backward(&self.shape, &self.params, &self.act, &self.d_out, &mut self.grad, &mut self.scratch);
         self.adam.step(&mut self.params, &self.grad, lr, max_norm);
         loss / idx.len() as f64
+    }
+}
+
+/// The epoch's actor inputs as plain vectors: obs (n x input), h and c
+/// (n x lstm), the actions taken (n x output), their log-probabilities
+/// when taken and the advantages (n).
+pub struct ActorRows {
+    pub obs: Vec<f32>,
+    pub h: Vec<f32>,
+    pub c: Vec<f32>,
+    pub actions: Vec<f32>,
+    pub logp_old: Vec<f32>,
+    pub adv: Vec<f32>,
+}
+
+/// The clipped PPO objective's settings ([`super::config::PpoConfig`]'s).
+pub struct PpoLoss {
+    pub clip: f32,
+    pub ent_coef: f32,
+    /// Advantages standardised over each minibatch (`adv_norm_scope = "minibatch"`).
+    pub norm_adv_minibatch: bool,
+    pub kl_rule: KlRule,
+}
+
+/// A minibatch's objective before the step: the clipped surrogate loss,
+/// the approximate KL the KL rule reads, the Gaussian's entropy and the
+/// fraction of ratios outside the clip range.
+pub struct ActorEval {
+    pub policy_loss: f64,
+    pub approx_kl: f64,
+    pub entropy: f64,
+    pub clip_fraction: f64,
+}
+
+/// The actor's minibatch step in plain Rust: [`DenseActor::evaluate`]
+/// (forward, the loss and its gradient at the action means and the
+/// log-sigma), then, if the KL rule lets it, [`DenseActor::apply`]
+/// (backward, one [`DenseAdam`] step).
+pub struct DenseActor {
+    pub shape: NetShape,
+    pub params: Vec<f32>,
+    pub adam: DenseAdam,
+    act: Activations,
+    scratch: Scratch,
+    grad: Vec<f32>,
+    /// d loss / d mu of the last evaluation (m x output).
+    d_mu: Vec<f32>,
+    /// d loss / d log-sigma of the last evaluation (output).
+    d_log_sigma: Vec<f32>,
+}
+
+impl DenseActor {
+    pub fn new(shape: NetShape, params: Vec<f32>, adam: DenseAdam) -> Self {
+        assert!(shape.log_sigma, "the actor has a log-sigma");
+        let grad = vec![0.0; params.len()];
+        Self {
+            shape,
+            params,
+            adam,
+            act: Activations::default(),
+            scratch: Scratch::default(),
+            grad,
+            d_mu: Vec::new(),
+            d_log_sigma: Vec::new(),
+        }
+    }
+
+    /// The objective of the rows `idx` of `data` (as libtorch's
+    /// `actor_pass` writes it: log N(a; mu, sigma) summed over the action
+    /// dimensions, the ratio to the old probability, the clipped
+    /// surrogate minus `ent_coef` times the entropy), and its gradient at
+    /// the head's output and the log-sigma, kept for [`DenseActor::apply`].
+    ///
+    /// The surrogate's gradient follows autograd's where its pieces have
+    /// none: min(r A, clip(r) A) passes its gradient to the smaller term,
+    /// half to each on a tie (r inside the range, where the two are
+    /// equal), and clip passes it where r lies in the closed range.
+    pub fn evaluate(&mut self, data: &ActorRows, idx: &[i64], loss: &PpoLoss) -> ActorEval {
+        const HALF_LN_2PI: f32 = 0.918_938_5;
+        const HALF_LN_2PI_E: f64 = 1.418_938_533_204_672_7;
+        let na = self.shape.output;
+        forward_rows(&self.shape, &self.params, (&data.obs, &data.h, &data.c), idx, &mut self.act);
+        let ls = &self.params[self.params.len() - na..];
+        let inv_sigma: Vec<f32> = ls.iter().map(|l| (-l).exp()).collect();
+        let m = idx.len();
+        // The minibatch's advantages, standardised when asked (unbiased std).
+        let mut adv: Vec<f32> = idx.iter().map(|&i| data.adv[i as usize]).collect();
+        if loss.norm_adv_minibatch && m > 1 {
+            let mean = adv.iter().map(|&a| f64::from(a)).sum::<f64>() / m as f64;
+            let var = adv.iter().map(|&a| (f64::from(a) - mean).powi(2)).sum::<f64>() / (m - 1) as f64;
+            let (mean, sd) = (mean as f32, var.sqrt() as f32);
+            adv.iter_mut().for_each(|a| *a = (*a - mean) / (sd + 1e-8));
+        }
+        let (lo, hi) = (1.0 - loss.clip, 1.0 + loss.clip);
+        self.d_mu.clear();
+        self.d_mu.resize(m * na, 0.0);
+        self.d_log_sigma.clear();
+        self.d_log_sigma.resize(na, -loss.ent_coef);
+        let (mut pg, mut kl, mut clipped) = (0f64, 0f64, 0usize);
+        let rows = self.act.output().chunks_exact(na).zip(self.d_mu.chunks_exact_mut(na));
+        for ((&i, (mu, d_mu)), &a_hat) in idx.iter().zip(rows).zip(&adv) {
+            let i = i as usize;
+            let action = &data.actions[i * na..(i + 1) * na];
+            let mut logp = 0f32;
+            for (((&a, &mu), &l), &s) in action.iter().zip(mu).zip(ls).zip(&inv_sigma) {
+                let z = (a - mu) * s;
+                logp += z * z * -0.5 - l - HALF_LN_2PI;
+            }
+            let logratio = logp - data.logp_old[i];
+            let ratio = logratio.exp();
+            let (unclipped, clipped_term) = (ratio * a_hat, ratio.clamp(lo, hi) * a_hat);
+            pg -= f64::from(unclipped.min(clipped_term));
+            kl += f64::from(match loss.kl_rule {
+                KlRule::StopEpoch => (ratio - 1.0) - logratio,
+                KlRule::SkipMinibatch => -logratio,
+            });
+            clipped += usize::from((ratio - 1.0).abs() > loss.clip);
+            let weight = if unclipped < clipped_term {
+                1.0
+            } else if unclipped > clipped_term {
+                0.0
+            } else if (lo..=hi).contains(&ratio) {
+                1.0
+            } else {
+                0.5
+            };
+            // d loss / d log p = d loss / d ratio x ratio.
+            let d_logp = -a_hat * weight / m as f32 * ratio;
+            for ((((d, &a), &mu), &s), dl) in
+                d_mu.iter_mut().zip(action).zip(mu).zip(&inv_sigma).zip(self.d_log_sigma.iter_mut())
+            {
+                let z = (a - mu) * s;
+                *d = d_logp * z * s;
+                *dl += d_logp * (z * z - 1.0);
+            }
+        }
+        let entropy = ls.iter().map(|&l| f64::from(l) + HALF_LN_2PI_E).sum::<f64>();
+        ActorEval {
+            policy_loss: pg / m as f64,
+            approx_kl: kl / m as f64,
+            entropy,
+            clip_fraction: clipped as f64 / m as f64,
+        }
+    }
+
+    /// The gradient of the last evaluated objective with respect to every
+    /// parameter (laid out as the parameters).
+    pub fn gradient(&mut self) -> &[f32] {
+        backward(&self.shape, &self.params, &self.act, &self.d_mu, &mut self.grad, &mut self.scratch);
+        let n = self.grad.len();
+        self.grad[n - self.shape.output..].copy_from_slice(&self.d_log_sigma);
+        &self.grad
+    }
+
+    /// One Adam step on the last evaluated objective.
+    pub fn apply(&mut self, lr: f64, max_norm: f64) {
+        self.gradient();
+        self.adam.step(&mut self.params, &self.grad, lr, max_norm);
     }
 }

@@ -48,7 +48,7 @@
 
 use super::adam::Adam;
 use super::buffer::{f32_tensor, to_f32, ActorData, Buffer, CriticData};
-use super::dense::{CriticRows, DenseAdam, DenseCritic};
+use super::dense::{ActorRows, CriticRows, DenseActor, DenseAdam, DenseCritic, PpoLoss};
 use super::metrics::{explained_variance, mean, moments, ActorStats, EpisodeTally, LearningHealth, UpdateStats};
 use super::nets::Net;
 use super::value_norm::ValueStats;
@@ -64,8 +64,8 @@ use tch::{Kind, Tensor};
 pub use super::buffer::{PolicyStep, Recurrent};
 pub use super::checkpoint::{read_checkpoint, write_atomically, CheckpointMeta, CHECKPOINT_FORMAT};
 pub use super::config::{
-    AdvNormScope, Advantage, CriticUpdate, EpisodeMode, KlRule, PpoConfig, PpoError, RolloutForward, Rule5Choice,
-    ValueNorm, ValueTarget,
+    ActorUpdate, AdvNormScope, Advantage, CriticUpdate, EpisodeMode, KlRule, PpoConfig, PpoError, RolloutForward,
+    Rule5Choice, ValueNorm, ValueTarget,
 };
 pub use super::metrics::EpochMetrics;
 // Torch-free types that acting and the sweep configs share with training.
@@ -377,6 +377,27 @@ impl Ppo {
             };
             (DenseCritic::new(self.critic.shape.clone(), self.critic.to_vec(), adam), rows)
         });
+        // The plain-Rust actor steps likewise; nothing reads the actor
+        // during the passes, so its parameters and moments go back once.
+        let dense_actor = (cfg.actor_update == ActorUpdate::Rust).then(|| {
+            let adam =
+                DenseAdam { m: to_f32(&self.actor_opt.m), v: to_f32(&self.actor_opt.v), steps: self.actor_opt.steps };
+            let rows = ActorRows {
+                obs: to_f32(&actor_data.obs),
+                h: to_f32(&actor_data.h),
+                c: to_f32(&actor_data.c),
+                actions: to_f32(&actor_data.actions),
+                logp_old: to_f32(&actor_data.logp_old),
+                adv: to_f32(&actor_data.adv),
+            };
+            (DenseActor::new(self.actor.shape.clone(), self.actor.to_vec(), adam), rows)
+        });
+        let loss = PpoLoss {
+            clip: cfg.clip_coef as f32,
+            ent_coef: cfg.ent_coef as f32,
+            norm_adv_minibatch: cfg.norm_adv && cfg.adv_norm_scope == AdvNormScope::Minibatch,
+            kl_rule: cfg.kl_rule,
+        };
         let mut critic =
             CriticSide { net: &mut self.critic, opt: &mut self.critic_opt, data: critic_data, loss: (0.0, 0), dense };
         let mut actor = ActorSide {
@@ -384,6 +405,7 @@ impl Ppo {
             opt: &mut self.actor_opt,
             data: actor_data,
             stats: ActorStats::default(),
+            dense: dense_actor,
         };
         super::passes::run(
             cfg.update_threads,
@@ -400,7 +422,10 @@ impl Ppo {
                 }
                 None => critic_pass(c.net, c.opt, &c.data, order, &cfg, v_lr, &mut c.loss),
             },
-            |a, order| actor_pass(a.net, a.opt, &a.data, order, &cfg, pi_lr, &mut a.stats),
+            |a, order| match a.dense.as_mut() {
+                Some((dense, rows)) => dense_actor_pass(dense, rows, order, &cfg, &loss, pi_lr, &mut a.stats),
+                None => actor_pass(a.net, a.opt, &a.data, order, &cfg, pi_lr, &mut a.stats),
+            },
             |c, a| {
                 if cfg.recompute_advantages {
                     // The advantages with the critic as it is after its pass k.
@@ -410,6 +435,9 @@ impl Ppo {
                     });
                     let (adv, _) = Self::advantages(&cfg, buf, &values, cfg.num_envs);
                     a.data.adv = f32_tensor(&adv);
+                    if let Some((_, rows)) = a.dense.as_mut() {
+                        rows.adv = adv.iter().map(|&x| x as f32).collect();
+                    }
                 }
             },
         );
@@ -418,6 +446,12 @@ impl Ppo {
             critic.opt.m.copy_(&Tensor::of_slice(&dense.adam.m));
             critic.opt.v.copy_(&Tensor::of_slice(&dense.adam.v));
             critic.opt.steps = dense.adam.steps;
+        }
+        if let Some((dense, _)) = &actor.dense {
+            actor.net.load_values(&dense.params);
+            actor.opt.m.copy_(&Tensor::of_slice(&dense.adam.m));
+            actor.opt.v.copy_(&Tensor::of_slice(&dense.adam.v));
+            actor.opt.steps = dense.adam.steps;
         }
         let (value, pi) = (critic.loss, actor.stats);
         self.refresh_acting_copies();
@@ -493,6 +527,8 @@ struct ActorSide<'a> {
     opt: &'a mut Adam,
     data: ActorData,
     stats: ActorStats,
+    /// `actor_update = "rust"`: the steps' network and Adam, and the data as vectors.
+    dense: Option<(DenseActor, ActorRows)>,
 }
 
 /// One pass of value regression over the minibatches of `order`; adds
@@ -582,6 +618,42 @@ fn actor_pass(
         s.entropy += entropy.double_value(&[]);
         s.clip_fraction += clip_frac.double_value(&[]);
         s.approx_kl_last = kl;
+        s.steps += 1;
+    }
+}
+
+/// [`actor_pass`] with the steps in plain Rust (`actor_update = "rust"`):
+/// the same objective, KL rule and statistics.
+fn dense_actor_pass(
+    actor: &mut DenseActor,
+    rows: &ActorRows,
+    order: &[i64],
+    cfg: &PpoConfig,
+    loss: &PpoLoss,
+    lr: f64,
+    s: &mut ActorStats,
+) {
+    if s.stopped {
+        return;
+    }
+    for chunk in order.chunks(cfg.minibatch_size) {
+        let e = actor.evaluate(rows, chunk, loss);
+        if cfg.target_kl.is_finite() && e.approx_kl > cfg.kl_factor * cfg.target_kl {
+            s.approx_kl_last = e.approx_kl;
+            match cfg.kl_rule {
+                KlRule::StopEpoch => {
+                    s.stopped = true;
+                    return;
+                }
+                KlRule::SkipMinibatch => continue,
+            }
+        }
+        actor.apply(lr, cfg.max_grad_norm);
+        s.policy_loss += e.policy_loss;
+        s.approx_kl += e.approx_kl;
+        s.entropy += e.entropy;
+        s.clip_fraction += e.clip_fraction;
+        s.approx_kl_last = e.approx_kl;
         s.steps += 1;
     }
 }

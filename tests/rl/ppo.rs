@@ -429,11 +429,35 @@ fn adam_moments_of_a_stopped_gradient_flush_to_zero() {
 /// learning rates: the schedule depends on the run's length).
 #[test]
 fn the_rust_critic_steps_train_as_libtorch_does() {
+    // The actor on libtorch in both, so only the critic's arithmetic differs.
+    rust_steps_train_as_libtorch_does(
+        "critic",
+        "actor_update = \"libtorch\"\n",
+        &["value_loss", "return", "explained_variance"],
+    );
+}
+
+/// The same for the actor's steps (`actor_update = "rust"`, the critic's
+/// in Rust in both): the policy loss, KL, entropy, clip fraction and
+/// return agree to 1e-3 over three epochs.
+#[test]
+fn the_rust_actor_steps_train_as_libtorch_does() {
+    rust_steps_train_as_libtorch_does(
+        "actor",
+        "critic_update = \"rust\"\n",
+        &["policy_loss", "approx_kl", "entropy", "clip_fraction", "return", "value_loss"],
+    );
+}
+
+/// Three epochs with `{network}_update` libtorch and rust (over `fixed`):
+/// `columns` of metrics.csv within 1e-3; the rust run reproduced by the
+/// same seed and by a resume.
+fn rust_steps_train_as_libtorch_does(network: &str, fixed: &str, columns: &[&str]) {
     const CONSTANT_LR: &str = "pi_lr = 1e-4\nv_lr = 1e-4\nlr_final = 1e-4\n";
-    let root = tmp("critic-update");
+    let root = tmp(&format!("{network}-update"));
     let run = |name: &str, backend: &str, steps: u64, resume: bool| {
         let text = format!(
-            "preset = \"default\"\nnum_envs = 2\nepoch_steps = 64\nupdate_epochs = 4\nminibatch_size = 32\ncritic_update = \"{backend}\"\n{CONSTANT_LR}"
+            "preset = \"default\"\nnum_envs = 2\nepoch_steps = 64\nupdate_epochs = 4\nminibatch_size = 32\n{network}_update = \"{backend}\"\n{fixed}{CONSTANT_LR}"
         );
         let dir = root.join(name);
         let cfg_dir = root.join(format!("{name}-{backend}-cfg"));
@@ -456,7 +480,7 @@ fn the_rust_critic_steps_train_as_libtorch_does() {
     let torch = run("libtorch", "libtorch", 192, false);
     let rust = run("rust", "rust", 192, false);
     let again = run("rust-again", "rust", 192, false);
-    for name in ["value_loss", "return", "explained_variance"] {
+    for &name in columns {
         let (a, b) = (column(&torch, name), column(&rust, name));
         assert_eq!(a.len(), 3);
         for (x, y) in a.iter().zip(&b) {

@@ -13,8 +13,8 @@ use blimpsim::env::{EnvKind, QDistribution};
 use blimpsim::eval::controllers::ControllerKind;
 use blimpsim::eval::train::{blimp_training_config, terminates_on_hit, train, training_envs, TrainOptions};
 use blimpsim::rl::ppo::{
-    reward_to_go, AdvNormScope, Advantage, CriticUpdate, EpisodeMode, KlRule, PpoConfig, Rule5Choice, ValueNorm,
-    ValueTarget,
+    reward_to_go, ActorUpdate, AdvNormScope, Advantage, CriticUpdate, EpisodeMode, KlRule, PpoConfig, Rule5Choice,
+    ValueNorm, ValueTarget,
 };
 use std::path::Path;
 
@@ -66,6 +66,7 @@ fn the_default_is_the_original_with_its_three_measured_departures() {
             value_target: ValueTarget::RewardToGo,
             advantage: Advantage::LambdaReturn,
             critic_update: CriticUpdate::Libtorch,
+            actor_update: ActorUpdate::Libtorch,
             ..d
         };
         assert_eq!(undone, PpoConfig::original(env), "{env:?}");
