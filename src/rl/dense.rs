@@ -370,17 +370,19 @@ fn sum_of_squares(x: &[f32]) -> f64 {
     acc.iter().sum::<f64>() + rest.iter().map(|v| f64::from(*v) * f64::from(*v)).sum::<f64>()
 }
 
-/// The critic's minibatch step in plain Rust: forward, the gradient of the
-/// mean squared error against `ret`, one [`DenseAdam`] step. Rows are
-/// gathered from the epoch's data (row-major obs, h, c and targets).
+/// The critic's minibatch steps in plain Rust: forward, the gradient of
+/// the mean squared error against the targets, one [`DenseAdam`] step.
+///
+/// A minibatch's gradient is the sum of its two halves' (the first
+/// ceil(m/2) rows, then the rest), each half's forward and backward on its
+/// own activations: on two threads the halves run at once, on one one
+/// after the other, and the sum is the same either way, so the numbers do
+/// not depend on the thread count.
 pub struct DenseCritic {
     pub shape: NetShape,
     pub params: Vec<f32>,
     pub adam: DenseAdam,
-    act: Activations,
-    scratch: Scratch,
-    grad: Vec<f32>,
-    d_out: Vec<f32>,
+    halves: [CriticHalf; 2],
 }
 
 /// The epoch's critic inputs as plain vectors: obs (n x input), h and c
@@ -392,16 +394,23 @@ pub struct CriticRows {
     pub ret: Vec<f32>,
 }
 
-impl DenseCritic {
-    pub fn new(shape: NetShape, params: Vec<f32>, adam: DenseAdam) -> Self {
-        let grad = vec![0.0; params.len()];
-        Self { shape, params, adam, act: Activations::default(), scratch: Scratch::default(), grad, d_out: Vec::new() }
-    }
+/// One half of a critic minibatch: its activations, scratch and gradient.
+#[derive(Default)]
+struct CriticHalf {
+    act: Activations,
+    scratch: Scratch,
+    grad: Vec<f32>,
+    d_out: Vec<f32>,
+}
 
-    /// One step on the rows `idx` of `data`; returns the minibatch's loss.
-    pub fn step(&mut self, data: &CriticRows, idx: &[i64], lr: f64, max_norm: f64) -> f64 {
-        forward_rows(&self.shape, &self.params, (&data.obs, &data.h, &data.c), idx, &mut self.act);
-        let n = idx.len() as f32;
+impl CriticHalf {
+    /// The gradient of the squared errors of the rows `idx` over `n` (the
+    /// whole minibatch's row count) into `self.grad`; returns the rows'
+    /// sum of squared errors.
+    fn run(&mut self, shape: &NetShape, params: &[f32], data: &CriticRows, idx: &[i64], n: usize) -> f64 {
+        self.grad.resize(params.len(), 0.0);
+        forward_rows(shape, params, (&data.obs, &data.h, &data.c), idx, &mut self.act);
+        let n = n as f32;
         self.d_out.clear();
         let mut loss = 0f64;
         for (v, &i) in self.act.output().iter().zip(idx) {
@@ -409,9 +418,94 @@ impl DenseCritic {
             loss += f64::from(e * e);
             self.d_out.push(2.0 * e / n);
         }
-        backward(&self.shape, &self.params, &self.act, &self.d_out, &mut self.grad, &mut self.scratch);
-        self.adam.step(&mut self.params, &self.grad, lr, max_norm);
-        loss / idx.len() as f64
+        backward(shape, params, &self.act, &self.d_out, &mut self.grad, &mut self.scratch);
+        loss
+    }
+}
+
+/// A minibatch's two halves: the first ceil(m/2) rows and the rest.
+fn halves(chunk: &[i64]) -> (&[i64], &[i64]) {
+    chunk.split_at(chunk.len().div_ceil(2))
+}
+
+impl DenseCritic {
+    pub fn new(shape: NetShape, params: Vec<f32>, adam: DenseAdam) -> Self {
+        Self { shape, params, adam, halves: Default::default() }
+    }
+
+    /// One pass over the minibatches of `minibatch` rows of `order`, each
+    /// one step; on `threads` (1 or 2) threads, the same numbers either
+    /// way. Returns (the sum of the minibatches' mean losses, the steps).
+    pub fn pass(
+        &mut self,
+        data: &CriticRows,
+        order: &[i64],
+        minibatch: usize,
+        lr: f64,
+        max_norm: f64,
+        threads: usize,
+    ) -> (f64, usize) {
+        let Self { shape, params, adam, halves: [first, second] } = self;
+        let (mut loss_sum, mut steps) = (0.0, 0);
+        if threads <= 1 {
+            for chunk in order.chunks(minibatch) {
+                let (a, b) = halves(chunk);
+                let mut loss = first.run(shape, params, data, a, chunk.len());
+                if !b.is_empty() {
+                    loss += second.run(shape, params, data, b, chunk.len());
+                    add_into(&mut first.grad, &second.grad);
+                }
+                adam.step(params, &first.grad, lr, max_norm);
+                loss_sum += loss / chunk.len() as f64;
+                steps += 1;
+            }
+            return (loss_sum, steps);
+        }
+        // The second half on a worker thread: the parameters behind a lock
+        // (both halves read them, Adam writes them between minibatches),
+        // the worker's half handed over with each job and handed back.
+        let shared = std::sync::RwLock::new(std::mem::take(params));
+        let mut spare = Some(std::mem::take(second));
+        std::thread::scope(|scope| {
+            let (job_tx, job_rx) = std::sync::mpsc::channel::<(&[i64], usize, CriticHalf)>();
+            let (done_tx, done_rx) = std::sync::mpsc::channel::<(CriticHalf, f64)>();
+            let (shape, shared_ref) = (&*shape, &shared);
+            scope.spawn(move || {
+                for (rows, n, mut half) in job_rx {
+                    let loss = half.run(shape, &shared_ref.read().expect("critic parameters"), data, rows, n);
+                    if done_tx.send((half, loss)).is_err() {
+                        return;
+                    }
+                }
+            });
+            for chunk in order.chunks(minibatch) {
+                let (a, b) = halves(chunk);
+                if !b.is_empty() {
+                    let half = spare.take().expect("the worker's half is back");
+                    job_tx.send((b, chunk.len(), half)).expect("the critic's worker thread ended");
+                }
+                let mut loss = first.run(shape, &shared.read().expect("critic parameters"), data, a, chunk.len());
+                if !b.is_empty() {
+                    let (half, other) = done_rx.recv().expect("the critic's worker thread ended");
+                    loss += other;
+                    add_into(&mut first.grad, &half.grad);
+                    spare = Some(half);
+                }
+                adam.step(&mut shared.write().expect("critic parameters"), &first.grad, lr, max_norm);
+                loss_sum += loss / chunk.len() as f64;
+                steps += 1;
+            }
+        });
+        *params = shared.into_inner().expect("critic parameters");
+        *second = spare.unwrap_or_default();
+        (loss_sum, steps)
+    }
+}
+
+/// `acc` += `other`, elementwise.
+fn add_into(acc: &mut [f32], other: &[f32]) {
+    for (a, b) in acc.iter_mut().zip(other) {
+        *a += b;
     }
 }
 

@@ -12,7 +12,11 @@
 //! - The two networks share nothing, so with `update_threads = 2` (the
 //!   default) the actor's pass k runs on a second thread beside the
 //!   critic's pass k + 1: the same operations on the same inputs, so the
-//!   same numbers as one thread (tested), in 0.7 of the wall time.
+//!   same numbers as one thread (tested), in 0.7 of the wall time. With
+//!   both networks' steps in plain Rust (`critic_update` and
+//!   `actor_update` "rust", the default preset) the passes run in turn and
+//!   each critic minibatch is split between the threads instead (again the
+//!   same numbers on one thread: `rl::dense::DenseCritic`).
 //! - Learning rates decay geometrically per epoch from their initial values
 //!   to `lr_final` at the last epoch; separate Adam optimisers for actor and
 //!   critic.
@@ -407,17 +411,23 @@ impl Ppo {
             stats: ActorStats::default(),
             dense: dense_actor,
         };
+        // Both networks in Rust: the critic's minibatches split between the
+        // two threads (its steps are nine in ten of the update's time), the
+        // passes one after the other; otherwise the actor's pass beside the
+        // critic's next.
+        let split = cfg.critic_update == CriticUpdate::Rust && cfg.actor_update == ActorUpdate::Rust;
+        let (pass_threads, critic_threads) = if split { (1, cfg.update_threads) } else { (cfg.update_threads, 1) };
         super::passes::run(
-            cfg.update_threads,
+            pass_threads,
             &orders,
             &mut critic,
             &mut actor,
             |c, order| match c.dense.as_mut() {
                 Some((dense, rows)) => {
-                    for chunk in order.chunks(cfg.minibatch_size) {
-                        c.loss.0 += dense.step(rows, chunk, v_lr, cfg.max_grad_norm);
-                        c.loss.1 += 1;
-                    }
+                    let (loss, steps) =
+                        dense.pass(rows, order, cfg.minibatch_size, v_lr, cfg.max_grad_norm, critic_threads);
+                    c.loss.0 += loss;
+                    c.loss.1 += steps;
                     c.net.load_values(&dense.params);
                 }
                 None => critic_pass(c.net, c.opt, &c.data, order, &cfg, v_lr, &mut c.loss),

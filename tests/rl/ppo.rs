@@ -144,9 +144,10 @@ fn resume_continues_exactly_and_same_seed_repeats() {
     let _ = std::fs::remove_dir_all(&root);
 }
 
-/// The actor's update beside the critic's (`update_threads = 2`) gives the
-/// one-thread run's numbers bit for bit: with the KL stop firing, with the
-/// KL skip firing, and with advantages recomputed between passes.
+/// The actor's update beside the critic's (`update_threads = 2`), or with
+/// both networks in Rust each critic minibatch split between the threads,
+/// gives the one-thread run's numbers bit for bit: with the KL stop firing,
+/// with the KL skip firing, and with advantages recomputed between passes.
 #[test]
 fn two_update_threads_train_exactly_as_one() {
     let root = tmp("update-threads");
@@ -154,7 +155,11 @@ fn two_update_threads_train_exactly_as_one() {
     let stop = "kl_rule = \"stop_epoch\"\ntarget_kl = 0.0005\npi_lr = 0.003\n";
     let skip = "kl_rule = \"skip_minibatch\"\ntarget_kl = 0.0005\npi_lr = 0.003\n";
     let recompute = "preset = \"original\"\nrecompute_advantages = true\nadvantage = \"gae\"\n";
-    for (name, extra) in [("stop", stop), ("skip", skip), ("recompute", recompute)] {
+    // The default preset: both networks' steps in Rust, each critic
+    // minibatch split between the threads.
+    let recompute_rust = "recompute_advantages = true\n";
+    for (name, extra) in [("stop", stop), ("skip", skip), ("recompute", recompute), ("recompute-rust", recompute_rust)]
+    {
         let mut runs = Vec::new();
         for threads in [1, 2] {
             let text = format!(
@@ -183,7 +188,7 @@ fn two_update_threads_train_exactly_as_one() {
         let col = one[0].split(',').position(|c| c == "actor_steps").unwrap();
         let steps: Vec<u64> = one[1..].iter().map(|l| l.split(',').nth(col).unwrap().parse().unwrap()).collect();
         actor_steps.push(steps.clone());
-        if name != "recompute" {
+        if !name.starts_with("recompute") {
             assert!(steps.iter().any(|&s| s < 16), "{name}: the KL rule must fire: actor steps {steps:?}");
         }
     }
