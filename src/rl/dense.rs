@@ -17,11 +17,18 @@
 //! Y = W^T X + b.
 
 use super::adam::{ADAM_BETAS, ADAM_EPS, ADAM_FLUSH_EVERY};
+use super::config::KlRule;
 // The activations the acting networks use (`policy::net`): training and
 // acting share one tanh and one sigmoid.
 use crate::policy::net::{sigmoid, tanh};
 use crate::policy::NetShape;
-use nalgebra::{DMatrixView, DMatrixViewMut};
+use nalgebra::{DMatrixView, DMatrixViewMut, Dyn, MatrixView};
+
+/// nalgebra hands a product to `matrixmultiply` (which takes any strides,
+/// so a transposed operand is a view, not a copy) only when every
+/// dimension exceeds this (its `SMALL_DIM`); below, it takes dot products
+/// that misread strided views, so those operands are copied contiguous.
+const GEMM_MIN_DIM: usize = 6;
 
 /// What a forward pass keeps for its backward pass.
 #[derive(Default)]
@@ -77,9 +84,6 @@ fn affine(params: &[f32], w: usize, b: usize, k: usize, n: usize, x: &[f32], m: 
 /// lstm), all row-major; keeps what [`backward`] needs in `act`.
 pub fn forward(shape: &NetShape, params: &[f32], x: &[f32], h: &[f32], c: &[f32], act: &mut Activations) {
     let (ni, nh) = (shape.input, shape.lstm);
-    let m = x.len() / ni;
-    let off = offsets(shape);
-    act.rows = m;
     act.xh.clear();
     for (xr, hr) in x.chunks_exact(ni).zip(h.chunks_exact(nh)) {
         act.xh.extend_from_slice(xr);
@@ -87,6 +91,36 @@ pub fn forward(shape: &NetShape, params: &[f32], x: &[f32], h: &[f32], c: &[f32]
     }
     act.c_in.clear();
     act.c_in.extend_from_slice(c);
+    forward_gathered(shape, params, act);
+}
+
+/// The rows `idx` of an epoch's row-major inputs (obs, h, c) gathered
+/// straight into `act`'s [x, h] and cell-state blocks, then [`forward`].
+pub fn forward_rows(
+    shape: &NetShape,
+    params: &[f32],
+    (obs, h, c): (&[f32], &[f32], &[f32]),
+    idx: &[i64],
+    act: &mut Activations,
+) {
+    let (ni, nh) = (shape.input, shape.lstm);
+    act.xh.clear();
+    act.c_in.clear();
+    for &i in idx {
+        let i = i as usize;
+        act.xh.extend_from_slice(&obs[i * ni..(i + 1) * ni]);
+        act.xh.extend_from_slice(&h[i * nh..(i + 1) * nh]);
+        act.c_in.extend_from_slice(&c[i * nh..(i + 1) * nh]);
+    }
+    forward_gathered(shape, params, act);
+}
+
+/// [`forward`] on the inputs already in `act.xh` and `act.c_in`.
+fn forward_gathered(shape: &NetShape, params: &[f32], act: &mut Activations) {
+    let (ni, nh) = (shape.input, shape.lstm);
+    let m = act.c_in.len() / nh;
+    let off = offsets(shape);
+    act.rows = m;
     affine(params, off[0], off[1], ni + nh, 4 * nh, &act.xh, m, &mut act.gates);
     act.layers.resize_with(shape.hidden.len() + 1, Vec::new);
     act.tanh_c.resize(nh * m, 0.0);
@@ -133,8 +167,7 @@ pub fn forward(shape: &NetShape, params: &[f32], x: &[f32], h: &[f32], c: &[f32]
 }
 
 /// `dst` (cols x rows) = the transpose of `src` (rows x cols), both
-/// column-major. The GEMMs take contiguous operands only: nalgebra's path
-/// for small dimensions misreads strided views.
+/// column-major: the operands of the products below [`GEMM_MIN_DIM`].
 fn transpose_into(src: &[f32], rows: usize, cols: usize, dst: &mut Vec<f32>) {
     dst.resize(rows * cols, 0.0);
     for (j, col) in src.chunks_exact(rows).enumerate() {
@@ -157,11 +190,17 @@ fn affine_grads(
     m: usize,
     xt_buf: &mut Vec<f32>,
 ) {
-    transpose_into(x, k, m, xt_buf);
-    let xt = DMatrixView::from_slice(xt_buf, m, k);
     let dyv = DMatrixView::from_slice(dy, n, m);
     let mut dw = DMatrixViewMut::from_slice(&mut grad[w..w + k * n], n, k);
-    dw.gemm(1.0, &dyv, &xt, 0.0);
+    if n.min(k).min(m) >= GEMM_MIN_DIM {
+        // X^T as a view: row stride k, column stride 1.
+        let xt =
+            MatrixView::<f32, Dyn, Dyn, Dyn, Dyn>::from_slice_with_strides_generic(x, Dyn(m), Dyn(k), Dyn(k), Dyn(1));
+        dw.gemm(1.0, &dyv, &xt, 0.0);
+    } else {
+        transpose_into(x, k, m, xt_buf);
+        dw.gemm(1.0, &dyv, &DMatrixView::from_slice(xt_buf, m, k), 0.0);
+    }
     let db = &mut grad[b..b + n];
     db.fill(0.0);
     for col in dy.chunks_exact(n) {
@@ -172,8 +211,8 @@ fn affine_grads(
 }
 
 /// dX (k x m) = W dY: the gradient reaching a layer's input (W as a
-/// contiguous copy: nalgebra's `gemm_tr` takes dot products, not the GEMM
-/// kernel).
+/// strided view, or a contiguous copy below [`GEMM_MIN_DIM`]; nalgebra's
+/// `gemm_tr` takes dot products, not the GEMM kernel).
 #[allow(clippy::too_many_arguments)]
 fn input_grad(
     params: &[f32],
@@ -186,11 +225,22 @@ fn input_grad(
     w_buf: &mut Vec<f32>,
 ) {
     dx.resize(k * m, 0.0);
-    transpose_into(&params[w..w + k * n], n, k, w_buf);
-    let wv = DMatrixView::from_slice(w_buf, k, n);
     let dyv = DMatrixView::from_slice(dy, n, m);
     let mut dxv = DMatrixViewMut::from_slice(dx, k, m);
-    dxv.gemm(1.0, &wv, &dyv, 0.0);
+    if n.min(k).min(m) >= GEMM_MIN_DIM {
+        // W (k x n) as a view of its row-major storage: row stride n, column stride 1.
+        let wv = MatrixView::<f32, Dyn, Dyn, Dyn, Dyn>::from_slice_with_strides_generic(
+            &params[w..w + k * n],
+            Dyn(k),
+            Dyn(n),
+            Dyn(n),
+            Dyn(1),
+        );
+        dxv.gemm(1.0, &wv, &dyv, 0.0);
+    } else {
+        transpose_into(&params[w..w + k * n], n, k, w_buf);
+        dxv.gemm(1.0, &DMatrixView::from_slice(w_buf, k, n), &dyv, 0.0);
+    }
 }
 
 /// Scratch space of [`backward`], kept between minibatches.
@@ -250,14 +300,15 @@ pub fn backward(
         let (dgg, dgo) = rest.split_at_mut(nh);
         let rows = s * nh..(s + 1) * nh;
         let (tcs, dhs, cs) = (&act.tanh_c[rows.clone()], &dh[rows.clone()], &act.c_in[rows]);
-        for u in 0..nh {
-            let (i, f, gv, o) = (gi[u], gf[u], gg[u], go[u]);
-            let (tc, dhv) = (tcs[u], dhs[u]);
+        // Zipped, as the forward's cell loop, so it vectorises (the same arithmetic).
+        let gates = gi.iter().zip(gf).zip(gg).zip(go).zip(tcs).zip(dhs).zip(cs);
+        let out = di.iter_mut().zip(df.iter_mut()).zip(dgg.iter_mut()).zip(dgo.iter_mut());
+        for (((((((&i, &f), &gv), &o), &tc), &dhv), &cv), (((di, df), dgg), dgo)) in gates.zip(out) {
             let dc = dhv * o * (1.0 - tc * tc);
-            di[u] = dc * gv * i * (1.0 - i);
-            df[u] = dc * cs[u] * f * (1.0 - f);
-            dgg[u] = dc * i * (1.0 - gv * gv);
-            dgo[u] = dhv * tc * o * (1.0 - o);
+            *di = dc * gv * i * (1.0 - i);
+            *df = dc * cv * f * (1.0 - f);
+            *dgg = dc * i * (1.0 - gv * gv);
+            *dgo = dhv * tc * o * (1.0 - o);
         }
     }
     affine_grads(grad, off[0], off[1], ni + nh, 4 * nh, &act.xh, dg, m, &mut scratch.transposed);
@@ -319,18 +370,19 @@ fn sum_of_squares(x: &[f32]) -> f64 {
     acc.iter().sum::<f64>() + rest.iter().map(|v| f64::from(*v) * f64::from(*v)).sum::<f64>()
 }
 
-/// The critic's minibatch step in plain Rust: forward, the gradient of the
-/// mean squared error against `ret`, one [`DenseAdam`] step. Rows are
-/// gathered from the epoch's data (row-major obs, h, c and targets).
+/// The critic's minibatch steps in plain Rust: forward, the gradient of
+/// the mean squared error against the targets, one [`DenseAdam`] step.
+///
+/// A minibatch's gradient is the sum of its two halves' (the first
+/// ceil(m/2) rows, then the rest), each half's forward and backward on its
+/// own activations: on two threads the halves run at once, on one one
+/// after the other, and the sum is the same either way, so the numbers do
+/// not depend on the thread count.
 pub struct DenseCritic {
     pub shape: NetShape,
     pub params: Vec<f32>,
     pub adam: DenseAdam,
-    act: Activations,
-    scratch: Scratch,
-    grad: Vec<f32>,
-    rows: (Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>),
-    d_out: Vec<f32>,
+    halves: [CriticHalf; 2],
 }
 
 /// The epoch's critic inputs as plain vectors: obs (n x input), h and c
@@ -342,8 +394,172 @@ pub struct CriticRows {
     pub ret: Vec<f32>,
 }
 
+/// One half of a critic minibatch: its activations, scratch and gradient.
+#[derive(Default)]
+struct CriticHalf {
+    act: Activations,
+    scratch: Scratch,
+    grad: Vec<f32>,
+    d_out: Vec<f32>,
+}
+
+impl CriticHalf {
+    /// The gradient of the squared errors of the rows `idx` over `n` (the
+    /// whole minibatch's row count) into `self.grad`; returns the rows'
+    /// sum of squared errors.
+    fn run(&mut self, shape: &NetShape, params: &[f32], data: &CriticRows, idx: &[i64], n: usize) -> f64 {
+        self.grad.resize(params.len(), 0.0);
+        forward_rows(shape, params, (&data.obs, &data.h, &data.c), idx, &mut self.act);
+        let n = n as f32;
+        self.d_out.clear();
+        let mut loss = 0f64;
+        for (v, &i) in self.act.output().iter().zip(idx) {
+            let e = v - data.ret[i as usize];
+            loss += f64::from(e * e);
+            self.d_out.push(2.0 * e / n);
+        }
+        backward(shape, params, &self.act, &self.d_out, &mut self.grad, &mut self.scratch);
+        loss
+    }
+}
+
+/// A minibatch's two halves: the first ceil(m/2) rows and the rest.
+fn halves(chunk: &[i64]) -> (&[i64], &[i64]) {
+    chunk.split_at(chunk.len().div_ceil(2))
+}
+
 impl DenseCritic {
     pub fn new(shape: NetShape, params: Vec<f32>, adam: DenseAdam) -> Self {
+        Self { shape, params, adam, halves: Default::default() }
+    }
+
+    /// One pass over the minibatches of `minibatch` rows of `order`, each
+    /// one step; on `threads` (1 or 2) threads, the same numbers either
+    /// way. Returns (the sum of the minibatches' mean losses, the steps).
+    pub fn pass(
+        &mut self,
+        data: &CriticRows,
+        order: &[i64],
+        minibatch: usize,
+        lr: f64,
+        max_norm: f64,
+        threads: usize,
+    ) -> (f64, usize) {
+        let Self { shape, params, adam, halves: [first, second] } = self;
+        let (mut loss_sum, mut steps) = (0.0, 0);
+        if threads <= 1 {
+            for chunk in order.chunks(minibatch) {
+                let (a, b) = halves(chunk);
+                let mut loss = first.run(shape, params, data, a, chunk.len());
+                if !b.is_empty() {
+                    loss += second.run(shape, params, data, b, chunk.len());
+                    add_into(&mut first.grad, &second.grad);
+                }
+                adam.step(params, &first.grad, lr, max_norm);
+                loss_sum += loss / chunk.len() as f64;
+                steps += 1;
+            }
+            return (loss_sum, steps);
+        }
+        // The second half on a worker thread: the parameters behind a lock
+        // (both halves read them, Adam writes them between minibatches),
+        // the worker's half handed over with each job and handed back.
+        let shared = std::sync::RwLock::new(std::mem::take(params));
+        let mut spare = Some(std::mem::take(second));
+        std::thread::scope(|scope| {
+            let (job_tx, job_rx) = std::sync::mpsc::channel::<(&[i64], usize, CriticHalf)>();
+            let (done_tx, done_rx) = std::sync::mpsc::channel::<(CriticHalf, f64)>();
+            let (shape, shared_ref) = (&*shape, &shared);
+            scope.spawn(move || {
+                for (rows, n, mut half) in job_rx {
+                    let loss = half.run(shape, &shared_ref.read().expect("critic parameters"), data, rows, n);
+                    if done_tx.send((half, loss)).is_err() {
+                        return;
+                    }
+                }
+            });
+            for chunk in order.chunks(minibatch) {
+                let (a, b) = halves(chunk);
+                if !b.is_empty() {
+                    let half = spare.take().expect("the worker's half is back");
+                    job_tx.send((b, chunk.len(), half)).expect("the critic's worker thread ended");
+                }
+                let mut loss = first.run(shape, &shared.read().expect("critic parameters"), data, a, chunk.len());
+                if !b.is_empty() {
+                    let (half, other) = done_rx.recv().expect("the critic's worker thread ended");
+                    loss += other;
+                    add_into(&mut first.grad, &half.grad);
+                    spare = Some(half);
+                }
+                adam.step(&mut shared.write().expect("critic parameters"), &first.grad, lr, max_norm);
+                loss_sum += loss / chunk.len() as f64;
+                steps += 1;
+            }
+        });
+        *params = shared.into_inner().expect("critic parameters");
+        *second = spare.unwrap_or_default();
+        (loss_sum, steps)
+    }
+}
+
+/// `acc` += `other`, elementwise.
+fn add_into(acc: &mut [f32], other: &[f32]) {
+    for (a, b) in acc.iter_mut().zip(other) {
+        *a += b;
+    }
+}
+
+/// The epoch's actor inputs as plain vectors: obs (n x input), h and c
+/// (n x lstm), the actions taken (n x output), their log-probabilities
+/// when taken and the advantages (n).
+pub struct ActorRows {
+    pub obs: Vec<f32>,
+    pub h: Vec<f32>,
+    pub c: Vec<f32>,
+    pub actions: Vec<f32>,
+    pub logp_old: Vec<f32>,
+    pub adv: Vec<f32>,
+}
+
+/// The clipped PPO objective's settings ([`super::config::PpoConfig`]'s).
+pub struct PpoLoss {
+    pub clip: f32,
+    pub ent_coef: f32,
+    /// Advantages standardised over each minibatch (`adv_norm_scope = "minibatch"`).
+    pub norm_adv_minibatch: bool,
+    pub kl_rule: KlRule,
+}
+
+/// A minibatch's objective before the step: the clipped surrogate loss,
+/// the approximate KL the KL rule reads, the Gaussian's entropy and the
+/// fraction of ratios outside the clip range.
+pub struct ActorEval {
+    pub policy_loss: f64,
+    pub approx_kl: f64,
+    pub entropy: f64,
+    pub clip_fraction: f64,
+}
+
+/// The actor's minibatch step in plain Rust: [`DenseActor::evaluate`]
+/// (forward, the loss and its gradient at the action means and the
+/// log-sigma), then, if the KL rule lets it, [`DenseActor::apply`]
+/// (backward, one [`DenseAdam`] step).
+pub struct DenseActor {
+    pub shape: NetShape,
+    pub params: Vec<f32>,
+    pub adam: DenseAdam,
+    act: Activations,
+    scratch: Scratch,
+    grad: Vec<f32>,
+    /// d loss / d mu of the last evaluation (m x output).
+    d_mu: Vec<f32>,
+    /// d loss / d log-sigma of the last evaluation (output).
+    d_log_sigma: Vec<f32>,
+}
+
+impl DenseActor {
+    pub fn new(shape: NetShape, params: Vec<f32>, adam: DenseAdam) -> Self {
+        assert!(shape.log_sigma, "the actor has a log-sigma");
         let grad = vec![0.0; params.len()];
         Self {
             shape,
@@ -352,36 +568,101 @@ impl DenseCritic {
             act: Activations::default(),
             scratch: Scratch::default(),
             grad,
-            rows: Default::default(),
-            d_out: Vec::new(),
+            d_mu: Vec::new(),
+            d_log_sigma: Vec::new(),
         }
     }
 
-    /// One step on the rows `idx` of `data`; returns the minibatch's loss.
-    pub fn step(&mut self, data: &CriticRows, idx: &[i64], lr: f64, max_norm: f64) -> f64 {
-        let (ni, nh) = (self.shape.input, self.shape.lstm);
-        let (x, h, c, ret) = &mut self.rows;
-        for v in [&mut *x, &mut *h, &mut *c, &mut *ret] {
-            v.clear();
+    /// The objective of the rows `idx` of `data` (as libtorch's
+    /// `actor_pass` writes it: log N(a; mu, sigma) summed over the action
+    /// dimensions, the ratio to the old probability, the clipped
+    /// surrogate minus `ent_coef` times the entropy), and its gradient at
+    /// the head's output and the log-sigma, kept for [`DenseActor::apply`].
+    ///
+    /// The surrogate's gradient follows autograd's where its pieces have
+    /// none: min(r A, clip(r) A) passes its gradient to the smaller term,
+    /// half to each on a tie (r inside the range, where the two are
+    /// equal), and clip passes it where r lies in the closed range.
+    pub fn evaluate(&mut self, data: &ActorRows, idx: &[i64], loss: &PpoLoss) -> ActorEval {
+        const HALF_LN_2PI: f32 = 0.918_938_5;
+        const HALF_LN_2PI_E: f64 = 1.418_938_533_204_672_7;
+        let na = self.shape.output;
+        forward_rows(&self.shape, &self.params, (&data.obs, &data.h, &data.c), idx, &mut self.act);
+        let ls = &self.params[self.params.len() - na..];
+        let inv_sigma: Vec<f32> = ls.iter().map(|l| (-l).exp()).collect();
+        let m = idx.len();
+        // The minibatch's advantages, standardised when asked (unbiased std).
+        let mut adv: Vec<f32> = idx.iter().map(|&i| data.adv[i as usize]).collect();
+        if loss.norm_adv_minibatch && m > 1 {
+            let mean = adv.iter().map(|&a| f64::from(a)).sum::<f64>() / m as f64;
+            let var = adv.iter().map(|&a| (f64::from(a) - mean).powi(2)).sum::<f64>() / (m - 1) as f64;
+            let (mean, sd) = (mean as f32, var.sqrt() as f32);
+            adv.iter_mut().for_each(|a| *a = (*a - mean) / (sd + 1e-8));
         }
-        for &i in idx {
+        let (lo, hi) = (1.0 - loss.clip, 1.0 + loss.clip);
+        self.d_mu.clear();
+        self.d_mu.resize(m * na, 0.0);
+        self.d_log_sigma.clear();
+        self.d_log_sigma.resize(na, -loss.ent_coef);
+        let (mut pg, mut kl, mut clipped) = (0f64, 0f64, 0usize);
+        let rows = self.act.output().chunks_exact(na).zip(self.d_mu.chunks_exact_mut(na));
+        for ((&i, (mu, d_mu)), &a_hat) in idx.iter().zip(rows).zip(&adv) {
             let i = i as usize;
-            x.extend_from_slice(&data.obs[i * ni..(i + 1) * ni]);
-            h.extend_from_slice(&data.h[i * nh..(i + 1) * nh]);
-            c.extend_from_slice(&data.c[i * nh..(i + 1) * nh]);
-            ret.push(data.ret[i]);
+            let action = &data.actions[i * na..(i + 1) * na];
+            let mut logp = 0f32;
+            for (((&a, &mu), &l), &s) in action.iter().zip(mu).zip(ls).zip(&inv_sigma) {
+                let z = (a - mu) * s;
+                logp += z * z * -0.5 - l - HALF_LN_2PI;
+            }
+            let logratio = logp - data.logp_old[i];
+            let ratio = logratio.exp();
+            let (unclipped, clipped_term) = (ratio * a_hat, ratio.clamp(lo, hi) * a_hat);
+            pg -= f64::from(unclipped.min(clipped_term));
+            kl += f64::from(match loss.kl_rule {
+                KlRule::StopEpoch => (ratio - 1.0) - logratio,
+                KlRule::SkipMinibatch => -logratio,
+            });
+            clipped += usize::from((ratio - 1.0).abs() > loss.clip);
+            let weight = if unclipped < clipped_term {
+                1.0
+            } else if unclipped > clipped_term {
+                0.0
+            } else if (lo..=hi).contains(&ratio) {
+                1.0
+            } else {
+                0.5
+            };
+            // d loss / d log p = d loss / d ratio x ratio.
+            let d_logp = -a_hat * weight / m as f32 * ratio;
+            for ((((d, &a), &mu), &s), dl) in
+                d_mu.iter_mut().zip(action).zip(mu).zip(&inv_sigma).zip(self.d_log_sigma.iter_mut())
+            {
+                let z = (a - mu) * s;
+                *d = d_logp * z * s;
+                *dl += d_logp * (z * z - 1.0);
+            }
         }
-        forward(&self.shape, &self.params, x, h, c, &mut self.act);
-        let n = idx.len() as f32;
-        self.d_out.clear();
-        let mut loss = 0f64;
-        for (v, t) in self.act.output().iter().zip(ret.iter()) {
-            let e = v - t;
-            loss += f64::from(e * e);
-            self.d_out.push(2.0 * e / n);
+        let entropy = ls.iter().map(|&l| f64::from(l) + HALF_LN_2PI_E).sum::<f64>();
+        ActorEval {
+            policy_loss: pg / m as f64,
+            approx_kl: kl / m as f64,
+            entropy,
+            clip_fraction: clipped as f64 / m as f64,
         }
-        backward(&self.shape, &self.params, &self.act, &self.d_out, &mut self.grad, &mut self.scratch);
+    }
+
+    /// The gradient of the last evaluated objective with respect to every
+    /// parameter (laid out as the parameters).
+    pub fn gradient(&mut self) -> &[f32] {
+        backward(&self.shape, &self.params, &self.act, &self.d_mu, &mut self.grad, &mut self.scratch);
+        let n = self.grad.len();
+        self.grad[n - self.shape.output..].copy_from_slice(&self.d_log_sigma);
+        &self.grad
+    }
+
+    /// One Adam step on the last evaluated objective.
+    pub fn apply(&mut self, lr: f64, max_norm: f64) {
+        self.gradient();
         self.adam.step(&mut self.params, &self.grad, lr, max_norm);
-        loss / idx.len() as f64
     }
 }

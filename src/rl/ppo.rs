@@ -12,7 +12,11 @@
 //! - The two networks share nothing, so with `update_threads = 2` (the
 //!   default) the actor's pass k runs on a second thread beside the
 //!   critic's pass k + 1: the same operations on the same inputs, so the
-//!   same numbers as one thread (tested), in 0.7 of the wall time.
+//!   same numbers as one thread (tested), in 0.7 of the wall time. With
+//!   both networks' steps in plain Rust (`critic_update` and
+//!   `actor_update` "rust", the default preset) the passes run in turn and
+//!   each critic minibatch is split between the threads instead (again the
+//!   same numbers on one thread: `rl::dense::DenseCritic`).
 //! - Learning rates decay geometrically per epoch from their initial values
 //!   to `lr_final` at the last epoch; separate Adam optimisers for actor and
 //!   critic.
@@ -48,7 +52,7 @@
 
 use super::adam::Adam;
 use super::buffer::{f32_tensor, to_f32, ActorData, Buffer, CriticData};
-use super::dense::{CriticRows, DenseAdam, DenseCritic};
+use super::dense::{ActorRows, CriticRows, DenseActor, DenseAdam, DenseCritic, PpoLoss};
 use super::metrics::{explained_variance, mean, moments, ActorStats, EpisodeTally, LearningHealth, UpdateStats};
 use super::nets::Net;
 use super::value_norm::ValueStats;
@@ -64,8 +68,8 @@ use tch::{Kind, Tensor};
 pub use super::buffer::{PolicyStep, Recurrent};
 pub use super::checkpoint::{read_checkpoint, write_atomically, CheckpointMeta, CHECKPOINT_FORMAT};
 pub use super::config::{
-    AdvNormScope, Advantage, CriticUpdate, EpisodeMode, KlRule, PpoConfig, PpoError, RolloutForward, Rule5Choice,
-    ValueNorm, ValueTarget,
+    ActorUpdate, AdvNormScope, Advantage, CriticUpdate, EpisodeMode, KlRule, PpoConfig, PpoError, RolloutForward,
+    Rule5Choice, ValueNorm, ValueTarget,
 };
 pub use super::metrics::EpochMetrics;
 // Torch-free types that acting and the sweep configs share with training.
@@ -361,8 +365,8 @@ impl Ppo {
             })
             .collect();
         // The plain-Rust critic steps work on copies of the parameters and
-        // Adam's moments, written back after every pass (what the advantage
-        // recomputation and the next epoch read).
+        // Adam's moments: the parameters written back after every pass (what
+        // the advantage recomputation reads), the moments after the last.
         let dense = (cfg.critic_update == CriticUpdate::Rust).then(|| {
             let adam = DenseAdam {
                 m: to_f32(&self.critic_opt.m),
@@ -377,6 +381,27 @@ impl Ppo {
             };
             (DenseCritic::new(self.critic.shape.clone(), self.critic.to_vec(), adam), rows)
         });
+        // The plain-Rust actor steps likewise; nothing reads the actor
+        // during the passes, so its parameters and moments go back once.
+        let dense_actor = (cfg.actor_update == ActorUpdate::Rust).then(|| {
+            let adam =
+                DenseAdam { m: to_f32(&self.actor_opt.m), v: to_f32(&self.actor_opt.v), steps: self.actor_opt.steps };
+            let rows = ActorRows {
+                obs: to_f32(&actor_data.obs),
+                h: to_f32(&actor_data.h),
+                c: to_f32(&actor_data.c),
+                actions: to_f32(&actor_data.actions),
+                logp_old: to_f32(&actor_data.logp_old),
+                adv: to_f32(&actor_data.adv),
+            };
+            (DenseActor::new(self.actor.shape.clone(), self.actor.to_vec(), adam), rows)
+        });
+        let loss = PpoLoss {
+            clip: cfg.clip_coef as f32,
+            ent_coef: cfg.ent_coef as f32,
+            norm_adv_minibatch: cfg.norm_adv && cfg.adv_norm_scope == AdvNormScope::Minibatch,
+            kl_rule: cfg.kl_rule,
+        };
         let mut critic =
             CriticSide { net: &mut self.critic, opt: &mut self.critic_opt, data: critic_data, loss: (0.0, 0), dense };
         let mut actor = ActorSide {
@@ -384,26 +409,33 @@ impl Ppo {
             opt: &mut self.actor_opt,
             data: actor_data,
             stats: ActorStats::default(),
+            dense: dense_actor,
         };
+        // Both networks in Rust: the critic's minibatches split between the
+        // two threads (its steps are nine in ten of the update's time), the
+        // passes one after the other; otherwise the actor's pass beside the
+        // critic's next.
+        let split = cfg.critic_update == CriticUpdate::Rust && cfg.actor_update == ActorUpdate::Rust;
+        let (pass_threads, critic_threads) = if split { (1, cfg.update_threads) } else { (cfg.update_threads, 1) };
         super::passes::run(
-            cfg.update_threads,
+            pass_threads,
             &orders,
             &mut critic,
             &mut actor,
             |c, order| match c.dense.as_mut() {
                 Some((dense, rows)) => {
-                    for chunk in order.chunks(cfg.minibatch_size) {
-                        c.loss.0 += dense.step(rows, chunk, v_lr, cfg.max_grad_norm);
-                        c.loss.1 += 1;
-                    }
+                    let (loss, steps) =
+                        dense.pass(rows, order, cfg.minibatch_size, v_lr, cfg.max_grad_norm, critic_threads);
+                    c.loss.0 += loss;
+                    c.loss.1 += steps;
                     c.net.load_values(&dense.params);
-                    c.opt.m.copy_(&Tensor::of_slice(&dense.adam.m));
-                    c.opt.v.copy_(&Tensor::of_slice(&dense.adam.v));
-                    c.opt.steps = dense.adam.steps;
                 }
                 None => critic_pass(c.net, c.opt, &c.data, order, &cfg, v_lr, &mut c.loss),
             },
-            |a, order| actor_pass(a.net, a.opt, &a.data, order, &cfg, pi_lr, &mut a.stats),
+            |a, order| match a.dense.as_mut() {
+                Some((dense, rows)) => dense_actor_pass(dense, rows, order, &cfg, &loss, pi_lr, &mut a.stats),
+                None => actor_pass(a.net, a.opt, &a.data, order, &cfg, pi_lr, &mut a.stats),
+            },
             |c, a| {
                 if cfg.recompute_advantages {
                     // The advantages with the critic as it is after its pass k.
@@ -413,9 +445,24 @@ impl Ppo {
                     });
                     let (adv, _) = Self::advantages(&cfg, buf, &values, cfg.num_envs);
                     a.data.adv = f32_tensor(&adv);
+                    if let Some((_, rows)) = a.dense.as_mut() {
+                        rows.adv = adv.iter().map(|&x| x as f32).collect();
+                    }
                 }
             },
         );
+        // Only the checkpoint reads Adam's moments: written back once.
+        if let Some((dense, _)) = &critic.dense {
+            critic.opt.m.copy_(&Tensor::of_slice(&dense.adam.m));
+            critic.opt.v.copy_(&Tensor::of_slice(&dense.adam.v));
+            critic.opt.steps = dense.adam.steps;
+        }
+        if let Some((dense, _)) = &actor.dense {
+            actor.net.load_values(&dense.params);
+            actor.opt.m.copy_(&Tensor::of_slice(&dense.adam.m));
+            actor.opt.v.copy_(&Tensor::of_slice(&dense.adam.v));
+            actor.opt.steps = dense.adam.steps;
+        }
         let (value, pi) = (critic.loss, actor.stats);
         self.refresh_acting_copies();
         let k = pi.steps.max(1) as f64;
@@ -490,6 +537,8 @@ struct ActorSide<'a> {
     opt: &'a mut Adam,
     data: ActorData,
     stats: ActorStats,
+    /// `actor_update = "rust"`: the steps' network and Adam, and the data as vectors.
+    dense: Option<(DenseActor, ActorRows)>,
 }
 
 /// One pass of value regression over the minibatches of `order`; adds
@@ -579,6 +628,42 @@ fn actor_pass(
         s.entropy += entropy.double_value(&[]);
         s.clip_fraction += clip_frac.double_value(&[]);
         s.approx_kl_last = kl;
+        s.steps += 1;
+    }
+}
+
+/// [`actor_pass`] with the steps in plain Rust (`actor_update = "rust"`):
+/// the same objective, KL rule and statistics.
+fn dense_actor_pass(
+    actor: &mut DenseActor,
+    rows: &ActorRows,
+    order: &[i64],
+    cfg: &PpoConfig,
+    loss: &PpoLoss,
+    lr: f64,
+    s: &mut ActorStats,
+) {
+    if s.stopped {
+        return;
+    }
+    for chunk in order.chunks(cfg.minibatch_size) {
+        let e = actor.evaluate(rows, chunk, loss);
+        if cfg.target_kl.is_finite() && e.approx_kl > cfg.kl_factor * cfg.target_kl {
+            s.approx_kl_last = e.approx_kl;
+            match cfg.kl_rule {
+                KlRule::StopEpoch => {
+                    s.stopped = true;
+                    return;
+                }
+                KlRule::SkipMinibatch => continue,
+            }
+        }
+        actor.apply(lr, cfg.max_grad_norm);
+        s.policy_loss += e.policy_loss;
+        s.approx_kl += e.approx_kl;
+        s.entropy += e.entropy;
+        s.clip_fraction += e.clip_fraction;
+        s.approx_kl_last = e.approx_kl;
         s.steps += 1;
     }
 }

@@ -144,9 +144,10 @@ fn resume_continues_exactly_and_same_seed_repeats() {
     let _ = std::fs::remove_dir_all(&root);
 }
 
-/// The actor's update beside the critic's (`update_threads = 2`) gives the
-/// one-thread run's numbers bit for bit: with the KL stop firing, with the
-/// KL skip firing, and with advantages recomputed between passes.
+/// The actor's update beside the critic's (`update_threads = 2`), or with
+/// both networks in Rust each critic minibatch split between the threads,
+/// gives the one-thread run's numbers bit for bit: with the KL stop firing,
+/// with the KL skip firing, and with advantages recomputed between passes.
 #[test]
 fn two_update_threads_train_exactly_as_one() {
     let root = tmp("update-threads");
@@ -154,7 +155,11 @@ fn two_update_threads_train_exactly_as_one() {
     let stop = "kl_rule = \"stop_epoch\"\ntarget_kl = 0.0005\npi_lr = 0.003\n";
     let skip = "kl_rule = \"skip_minibatch\"\ntarget_kl = 0.0005\npi_lr = 0.003\n";
     let recompute = "preset = \"original\"\nrecompute_advantages = true\nadvantage = \"gae\"\n";
-    for (name, extra) in [("stop", stop), ("skip", skip), ("recompute", recompute)] {
+    // The default preset: both networks' steps in Rust, each critic
+    // minibatch split between the threads.
+    let recompute_rust = "recompute_advantages = true\n";
+    for (name, extra) in [("stop", stop), ("skip", skip), ("recompute", recompute), ("recompute-rust", recompute_rust)]
+    {
         let mut runs = Vec::new();
         for threads in [1, 2] {
             let text = format!(
@@ -183,7 +188,7 @@ fn two_update_threads_train_exactly_as_one() {
         let col = one[0].split(',').position(|c| c == "actor_steps").unwrap();
         let steps: Vec<u64> = one[1..].iter().map(|l| l.split(',').nth(col).unwrap().parse().unwrap()).collect();
         actor_steps.push(steps.clone());
-        if name != "recompute" {
+        if !name.starts_with("recompute") {
             assert!(steps.iter().any(|&s| s < 16), "{name}: the KL rule must fire: actor steps {steps:?}");
         }
     }
@@ -429,11 +434,35 @@ fn adam_moments_of_a_stopped_gradient_flush_to_zero() {
 /// learning rates: the schedule depends on the run's length).
 #[test]
 fn the_rust_critic_steps_train_as_libtorch_does() {
+    // The actor on libtorch in both, so only the critic's arithmetic differs.
+    rust_steps_train_as_libtorch_does(
+        "critic",
+        "actor_update = \"libtorch\"\n",
+        &["value_loss", "return", "explained_variance"],
+    );
+}
+
+/// The same for the actor's steps (`actor_update = "rust"`, the critic's
+/// in Rust in both): the policy loss, KL, entropy, clip fraction and
+/// return agree to 1e-3 over three epochs.
+#[test]
+fn the_rust_actor_steps_train_as_libtorch_does() {
+    rust_steps_train_as_libtorch_does(
+        "actor",
+        "critic_update = \"rust\"\n",
+        &["policy_loss", "approx_kl", "entropy", "clip_fraction", "return", "value_loss"],
+    );
+}
+
+/// Three epochs with `{network}_update` libtorch and rust (over `fixed`):
+/// `columns` of metrics.csv within 1e-3; the rust run reproduced by the
+/// same seed and by a resume.
+fn rust_steps_train_as_libtorch_does(network: &str, fixed: &str, columns: &[&str]) {
     const CONSTANT_LR: &str = "pi_lr = 1e-4\nv_lr = 1e-4\nlr_final = 1e-4\n";
-    let root = tmp("critic-update");
+    let root = tmp(&format!("{network}-update"));
     let run = |name: &str, backend: &str, steps: u64, resume: bool| {
         let text = format!(
-            "preset = \"default\"\nnum_envs = 2\nepoch_steps = 64\nupdate_epochs = 4\nminibatch_size = 32\ncritic_update = \"{backend}\"\n{CONSTANT_LR}"
+            "preset = \"default\"\nnum_envs = 2\nepoch_steps = 64\nupdate_epochs = 4\nminibatch_size = 32\n{network}_update = \"{backend}\"\n{fixed}{CONSTANT_LR}"
         );
         let dir = root.join(name);
         let cfg_dir = root.join(format!("{name}-{backend}-cfg"));
@@ -456,7 +485,7 @@ fn the_rust_critic_steps_train_as_libtorch_does() {
     let torch = run("libtorch", "libtorch", 192, false);
     let rust = run("rust", "rust", 192, false);
     let again = run("rust-again", "rust", 192, false);
-    for name in ["value_loss", "return", "explained_variance"] {
+    for &name in columns {
         let (a, b) = (column(&torch, name), column(&rust, name));
         assert_eq!(a.len(), 3);
         for (x, y) in a.iter().zip(&b) {
