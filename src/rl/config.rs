@@ -6,8 +6,8 @@ use super::health::HealthRules;
 use crate::env::api::EnvError;
 use crate::env::blimp_task::{RewardVariant, TrainingConditions};
 use crate::env::EnvKind;
-use crate::policy::NetShape;
 use crate::physics::BuoyancyRule;
+use crate::policy::NetShape;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 

@@ -95,8 +95,8 @@ pub fn run_trial(
         Some(path) => {
             let cmd = vec!["blimpsim".into(), "sweep".into(), describe(sweep, t)];
             let keep = crate::eval::logged::Keep::InMemory;
-            let (report, run) =
-                crate::eval::logged::fly_logged(&plan.opts, cmd, Some(path), keep).map_err(|e| fail(with_causes(&e)))?;
+            let (report, run) = crate::eval::logged::fly_logged(&plan.opts, cmd, Some(path), keep)
+                .map_err(|e| fail(with_causes(&e)))?;
             samples = run.steps.iter().map(|s| (s.time_s, s.position_m)).collect();
             report
         }
