@@ -271,7 +271,7 @@ fn the_presets_train_at_the_authors_helium() {
     use blimpsim::physics::plant::PlantSpec;
     use blimpsim::physics::{Blimp, BlimpConfig, BuoyancyRule};
     let net_n = |plant: PlantSpec, rule: BuoyancyRule| {
-        let model = std::sync::Arc::new(Model::from_xml_path(&plant.model_path()).unwrap());
+        let model = std::sync::Arc::new(Model::from_xml_path(plant.model_path()).unwrap());
         let mut b =
             Blimp::new(model, &BlimpConfig { buoyancy_level: 1.0, buoyancy_rule: rule, ..Default::default() }).unwrap();
         b.reset([0.0, 0.0, 100.0], 0.0, 0).unwrap();
