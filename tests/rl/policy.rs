@@ -4,7 +4,7 @@
 
 use blimpsim::policy::{Policy, Scratch, POLICY_FILE};
 use blimpsim::rl::nets::Net;
-use blimpsim::rl::ppo::{read_checkpoint, PpoConfig};
+use blimpsim::rl::ppo::{read_checkpoint, PpoConfig, RunInfo};
 use tch::Tensor;
 
 fn bundled() -> Vec<std::path::PathBuf> {
@@ -71,15 +71,8 @@ fn rust_forward_pass_matches_libtorch_on_every_bundled_policy() {
 /// copies must follow.
 #[test]
 fn rust_and_libtorch_rollouts_agree_before_and_after_an_update() {
-    use blimpsim::rl::ppo::{Ppo, RolloutForward, RunInfo};
-    let run = RunInfo {
-        env: "blimp".into(),
-        base: "hinf".into(),
-        q_dist: "const:0.5".into(),
-        seed: 2,
-        obs_dim: 8,
-        act_dim: 4,
-    };
+    use blimpsim::rl::ppo::{Ppo, RolloutForward};
+    let run = blimp_hinf_run("const:0.5", 2);
     let mut cfg = PpoConfig::paper(blimpsim::env::EnvKind::Blimp);
     cfg.num_envs = 3;
     let mut ppo = Ppo::new(cfg, run).unwrap();
@@ -119,15 +112,8 @@ fn rust_and_libtorch_rollouts_agree_before_and_after_an_update() {
 /// which the reader once refused.
 #[test]
 fn a_training_checkpoint_reads_as_its_policy_file() {
-    use blimpsim::rl::ppo::{Ppo, RunInfo};
-    let run = RunInfo {
-        env: "blimp".into(),
-        base: "hinf".into(),
-        q_dist: "uniform:0,1".into(),
-        seed: 5,
-        obs_dim: 8,
-        act_dim: 4,
-    };
+    use blimpsim::rl::ppo::Ppo;
+    let run = blimp_hinf_run("uniform:0,1", 5);
     let mut cfg = PpoConfig::default_preset(blimpsim::env::EnvKind::Blimp);
     cfg.num_envs = 2;
     let ppo = Ppo::new(cfg, run).unwrap();
@@ -150,4 +136,9 @@ fn a_training_checkpoint_reads_as_its_policy_file() {
     assert_eq!(from_ckpt.run.seed, 5);
     assert_eq!(from_ckpt.config_toml, from_policy.config_toml);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The run description of a blimp H-infinity-PPO agent (8 observations, 4 actions).
+fn blimp_hinf_run(q_dist: &str, seed: u64) -> RunInfo {
+    RunInfo { env: "blimp".into(), base: "hinf".into(), q_dist: q_dist.into(), seed, obs_dim: 8, act_dim: 4 }
 }

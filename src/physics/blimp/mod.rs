@@ -315,15 +315,9 @@ impl Blimp {
             return Err(PhysicsError::InvalidDuration { duration_s, dt_s: dt });
         }
         self.command = command;
+        // Without a latency the command arrives at step 0 of this call,
+        // the same path as a delayed one, so both plants share one loop.
         let lag_steps = (self.params.actuator_latency_s / dt).round() as u64;
-        if lag_steps == 0 {
-            self.applied_command = command;
-            let targets = self.params.actuators.targets(command);
-            for _ in 0..n as u64 {
-                self.physics_step(&targets)?;
-            }
-            return Ok(());
-        }
         let now = (self.data.time_s() / dt).round() as u64;
         self.in_flight.push_back((now + lag_steps, command));
         let mut targets = self.params.actuators.targets(self.applied_command);
