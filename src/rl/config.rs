@@ -410,14 +410,27 @@ impl PpoConfig {
     /// against the original's 541, a return of 21.45 against 21.70 a
     /// step): the default is chosen for its live critic.
     ///
-    /// Everything else is `original`'s: cyclic episodes measured worse
-    /// (104 hits in 10 epochs against 136), and the project's older
-    /// choices (3 tanh layers, clip 0.2, Adam kept, the paper's reward)
-    /// were not measured one by one, so no measurement justifies them. The
-    /// turtle takes the same three departures, unmeasured there.
+    /// - `episode_mode = "cyclic"` (blimp): terminate-on-hit, the
+    ///   original's for the H-infinity agent, teaches a live critic to
+    ///   delay its hits, since the original reward pays about +24 a step
+    ///   to go on against +500 and the end for a hit. Over the authors'
+    ///   450 epochs on the gazebo plant (seed 0) its hits fell from 33.8
+    ///   an epoch (epochs 100-149) to 21.4 (400-449) while the return rose
+    ///   from 7203 to 10822, and the agent flew slower than H-infinity
+    ///   alone in all nine test cells (docs/training.md). Cyclic episodes
+    ///   are the original's for the PID agent; a 10-epoch run had measured
+    ///   them worse early (104 hits against 136).
+    ///
+    /// Everything else is `original`'s: the project's older choices (3
+    /// tanh layers, clip 0.2, Adam kept, the paper's reward) were not
+    /// measured one by one, so no measurement justifies them. The turtle
+    /// takes the first three departures, unmeasured there, and keeps its
+    /// episodes ending at the goal.
     pub fn default_preset(env: EnvKind) -> Self {
+        let original = Self::original(env);
         Self {
             preset: "default".into(),
+            episode_mode: if env == EnvKind::Blimp { EpisodeMode::Cyclic } else { original.episode_mode },
             value_norm: ValueNorm::Popart,
             value_target: ValueTarget::LambdaReturn,
             advantage: Advantage::Gae,
@@ -426,7 +439,7 @@ impl PpoConfig {
             critic_update: CriticUpdate::Rust,
             // The same for the actor's steps (docs/training.md).
             actor_update: ActorUpdate::Rust,
-            ..Self::original(env)
+            ..original
         }
     }
 }

@@ -62,15 +62,24 @@ fn policies_are_looked_up_per_plant() {
     assert_eq!(default_policy_name(EnvKind::Turtle, ControllerKind::PidPpo, "physical"), "turtle-pid-ppo");
     let physical = FlyOptions { steps: Some(50), trajectory: TrajectoryKind::Random, ..FlyOptions::default() };
     assert!(fly(&physical, &mut |_| {}).is_ok());
-    let gazebo = gazebo_flight(ControllerKind::HinfPpo, 0);
-    if !blimpsim::policy::default_policy_dir("gazebo-blimp-hinf-ppo").is_dir() {
-        match fly(&gazebo, &mut |_| {}) {
-            Err(e @ FlyError::NoBundledPolicy { .. }) => {
-                let m = e.to_string();
-                assert!(m.contains("plant 'gazebo'") && m.contains("gazebo-blimp-hinf-ppo"), "{m}");
-            }
-            other => panic!("expected NoBundledPolicy, got {other:?}"),
+    // No plant has a bundled blimp agent without a base controller.
+    match fly(&gazebo_flight(ControllerKind::None, 0), &mut |_| {}) {
+        Err(e @ FlyError::NoBundledPolicy { .. }) => {
+            let m = e.to_string();
+            assert!(m.contains("plant 'gazebo'") && m.contains("gazebo-blimp-ppo"), "{m}");
         }
+        other => panic!("expected NoBundledPolicy, got {other:?}"),
+    }
+    // A bundled gazebo agent is the one `fly --plant gazebo` picks: the
+    // flight equals the one given its folder, and differs from the one
+    // given the physical plant's agent of the same controller.
+    let gazebo_dir = blimpsim::policy::default_policy_dir("gazebo-blimp-hinf-ppo");
+    if gazebo_dir.is_dir() {
+        let picked = fly(&gazebo_flight(ControllerKind::HinfPpo, 0), &mut |_| {}).unwrap();
+        let given = |dir| FlyOptions { policy: Some(dir), ..gazebo_flight(ControllerKind::HinfPpo, 0) };
+        assert_eq!(picked, fly(&given(gazebo_dir), &mut |_| {}).unwrap());
+        let physical_dir = blimpsim::policy::default_policy_dir("physical-blimp-hinf-ppo");
+        assert_ne!(picked, fly(&given(physical_dir), &mut |_| {}).unwrap());
     }
 }
 

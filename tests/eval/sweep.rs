@@ -543,7 +543,7 @@ fn training_variants_reach_the_trainer_with_wind_and_overrides() {
     let config = std::fs::read_to_string(out.join("config.toml")).unwrap();
     assert!(config.contains("randomize_conditions = \"wind\""), "{config}");
     assert!(config.contains("epoch_steps = 64") && config.contains("update_epochs = 1"), "{config}");
-    assert!(config.contains("preset = \"default\"") && config.contains("episode_mode = \"by_base\""), "{config}");
+    assert!(config.contains("preset = \"default\"") && config.contains("episode_mode = \"cyclic\""), "{config}");
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("training.json")).unwrap()).unwrap();
     assert_eq!(json["steps_total"], 448);

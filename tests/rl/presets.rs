@@ -48,20 +48,24 @@ fn the_original_preset_is_the_authors_code_as_it_ran() {
     assert_eq!((p.actor_hidden.clone(), p.reset_optimizer_each_epoch), (vec![64, 64], true));
 }
 
-/// The default is `original` with the three departures docs/training.md
-/// justifies by measurement, and nothing else but the critic's steps in
-/// plain Rust (compute: the same arithmetic); the turtle's original ends
-/// every episode at its goal and shows the current u (TurtleEnv.py).
+/// The default is `original` with the departures docs/training.md
+/// justifies by measurement (three for both environments, cyclic episodes
+/// for the blimp), and nothing else but both networks' steps in plain
+/// Rust (compute); the turtle's original ends every episode at its goal
+/// and shows the current u (TurtleEnv.py).
 #[test]
-fn the_default_is_the_original_with_its_three_measured_departures() {
+fn the_default_is_the_original_with_its_measured_departures() {
     for env in [EnvKind::Blimp, EnvKind::Turtle] {
         let d = PpoConfig::default_preset(env);
         assert_eq!(
             (d.value_norm, d.value_target, d.advantage),
             (ValueNorm::Popart, ValueTarget::LambdaReturn, Advantage::Gae)
         );
+        let episodes = if env == EnvKind::Blimp { EpisodeMode::Cyclic } else { EpisodeMode::TerminateOnHit };
+        assert_eq!(d.episode_mode, episodes, "{env:?}");
         let undone = PpoConfig {
             preset: "original".into(),
+            episode_mode: PpoConfig::original(env).episode_mode,
             value_norm: ValueNorm::Off,
             value_target: ValueTarget::RewardToGo,
             advantage: Advantage::LambdaReturn,
