@@ -91,13 +91,22 @@ fn a_missing_training_binary_is_a_clear_error() {
     let exe = dir.join("blimpsim");
     std::fs::copy(env!("CARGO_BIN_EXE_blimpsim"), &exe).unwrap();
     let run = |args: &[&str]| {
-        Command::new(&exe)
-            .args(args)
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .env_remove("BLIMPSIM_TRAIN")
-            .env_remove("CARGO")
-            .output()
-            .unwrap()
+        // A process another test forks while the copy's write descriptor is
+        // open holds it until that child execs: exec then fails with
+        // ETXTBSY (26) for a moment (seen in CI), so wait it out.
+        for _ in 0..100 {
+            match Command::new(&exe)
+                .args(args)
+                .current_dir(env!("CARGO_MANIFEST_DIR"))
+                .env_remove("BLIMPSIM_TRAIN")
+                .env_remove("CARGO")
+                .output()
+            {
+                Err(e) if e.raw_os_error() == Some(26) => std::thread::sleep(std::time::Duration::from_millis(20)),
+                other => return other.unwrap(),
+            }
+        }
+        panic!("{} stayed busy for 2 s", exe.display());
     };
     let out = run(&["train", "--env", "turtle", "--base", "none", "--q-dist", "const:0", "--out", "/tmp/x"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
